@@ -1,0 +1,2 @@
+//! The `krossa` binary.
+fn main() {}

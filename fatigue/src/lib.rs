@@ -1,0 +1,1 @@
+//! krossa-fatigue (work in progress).

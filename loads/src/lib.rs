@@ -1,0 +1,1 @@
+//! krossa-loads (work in progress).
