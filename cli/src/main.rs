@@ -1,2 +1,44 @@
-//! The `krossa` binary.
-fn main() {}
+//! The `krossa` binary: see `krossa --help`.
+
+use clap::{Parser, Subcommand};
+use krossa_cli::commands;
+
+/// krossa: cone-crusher feeding condition → mantle loads → main-shaft stress → fatigue life.
+#[derive(Debug, Parser)]
+#[command(name = "krossa", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// The whole chain (loads → stress → spectra → rainflow → EN 1993-1-9 life), by default on built-in synthetic records.
+    Chain(commands::chain::ChainArgs),
+    /// Mantle loads → main-shaft stress, PSD and scalogram.
+    Shaft(commands::shaft::ShaftArgs),
+    /// Rainflow counting and EN 1993-1-9 damage and life of a stress signal.
+    Fatigue(commands::fatigue::FatigueArgs),
+    /// Welch PSD of columns of a CSV.
+    Spectrum(commands::spectrum::SpectrumArgs),
+    /// Write built-in example inputs.
+    Example(commands::example::ExampleArgs),
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Chain(a) => commands::chain::run(a),
+        Command::Shaft(a) => commands::shaft::run(a),
+        Command::Fatigue(a) => commands::fatigue::run(a),
+        Command::Spectrum(a) => commands::spectrum::run(a),
+        Command::Example(a) => commands::example::run(a),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

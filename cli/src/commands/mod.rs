@@ -1,1 +1,7 @@
 //! One module per `krossa` subcommand: each has a clap `Args` struct and a `run` fn.
+
+pub mod chain;
+pub mod example;
+pub mod fatigue;
+pub mod shaft;
+pub mod spectrum;
