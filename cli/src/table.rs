@@ -35,6 +35,7 @@ impl Table {
             .has_headers(true)
             .trim(csv::Trim::All)
             .flexible(true)
+            .comment(Some(b'#'))
             .from_reader(bytes);
         let headers: Vec<String> = reader
             .headers()
