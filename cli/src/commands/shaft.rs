@@ -69,11 +69,11 @@ pub struct ShaftArgs {
 /// Runs `krossa shaft`.
 pub fn run(args: &ShaftArgs) -> Result<()> {
     let opts = args.spectral.options()?;
-    let record = pipeline::read_loads(&args.loads)?;
     let shaft = match &args.shaft {
         Some(p) => pipeline::read_shaft(p)?,
         None => krossa_loads::ShaftModel::default_hydrocone(),
     };
+    let record = pipeline::read_loads(&args.loads)?;
     let result = pipeline::shaft_stage(&record, &shaft, &opts)?;
     let mut out = OutDir::new(&args.out)?;
     let label = args.loads.file_stem().map_or("loads".into(), |s| s.to_string_lossy().into_owned());
