@@ -1,0 +1,26 @@
+//! # krossa-geometry
+//!
+//! Everything a rock is before it moves: mesh I/O, convex hull, tetrahedral meshing,
+//! dilation, mass properties, face adjacency and the rock shape generator.
+//!
+//! ## Mass properties
+//!
+//! Tetrahedron second moment about its centroid `C = V/20 Σ (v_i − c)(v_i − c)ᵀ`, inertia
+//! `I = tr(C) 𝟙 − C`; polyhedra by signed tetrahedra from a reference point plus the
+//! parallel-axis theorem. Values are per unit density (m⁵) and scale by ρ.
+//!
+//! **Invariant:** every [`TetMesh`] element is positively oriented,
+//! `(n1 − n0) × (n2 − n0) · (n3 − n0) > 0`.
+//!
+//! **Invariant:** [`ConvexPolyhedron`] faces are outward (counter-clockwise seen from outside).
+
+mod error;
+mod mass;
+mod types;
+
+pub use error::{GeometryError, Result};
+pub use mass::{
+    MassProperties, PrincipalInertia, polyhedron_mass_properties, principal_of,
+    tetrahedron_mass_properties,
+};
+pub use types::{ConvexPolyhedron, Point, TetMesh, TriMesh, signed_tet_volume};
