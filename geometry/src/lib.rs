@@ -14,10 +14,14 @@
 //!
 //! **Invariant:** [`ConvexPolyhedron`] faces are outward (counter-clockwise seen from outside).
 
+mod adjacency;
+mod dilation;
 mod error;
 mod mass;
 mod types;
 
+pub use adjacency::{BoundaryFace, FaceAdjacency, SharedFace, face_adjacency};
+pub use dilation::{DilatedElement, dilate, dilate_tet, tet_incentre};
 pub use error::{GeometryError, Result};
 pub use mass::{
     MassProperties, PrincipalInertia, polyhedron_mass_properties, principal_of,

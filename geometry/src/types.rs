@@ -24,7 +24,6 @@ pub(crate) fn cross(a: Point, b: Point) -> Point {
         a[0] * b[1] - a[1] * b[0],
     ]
 }
-#[allow(dead_code, reason = "used by the meshing modules")]
 pub(crate) fn norm(a: Point) -> f64 {
     dot(a, a).sqrt()
 }
