@@ -89,9 +89,7 @@ mod tests {
         let (c, r) = tet_incentre(&p);
         let expect = 1.0 / (3.0 + 3f64.sqrt());
         assert!((r - expect).abs() < 1e-15);
-        for k in 0..3 {
-            assert!((c[k] - expect).abs() < 1e-15);
-        }
+        assert!(c.iter().all(|ck| (ck - expect).abs() < 1e-15));
         let rd = 0.05;
         let d = dilate_tet(&p, rd, 0).unwrap();
         // Face z = 0 of the original: the core's corners 0, 1, 2 lie at z = rd.
