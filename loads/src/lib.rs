@@ -41,7 +41,9 @@
 //!
 //! **Invariant:** [`welch`] matches `scipy.signal.welch` (same parameters) to
 //! 1e-9 relative, pinned by committed reference data
-//! (`tests/data/make_reference.py`).
+//! (`tests/data/make_reference.py`); [`cwt_morlet`] matches PyWavelets'
+//! `cwt` with the same `cmor(B, C)` divided by √(scale in samples) (pywt's
+//! L2-like normalisation) to 1 %, pywt's own discretisation error.
 
 mod cwt;
 mod error;
