@@ -84,11 +84,7 @@ def main():
         "signals": signals,
         "cases": out_cases,
     }
-    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "welch_reference.json")
-    with open(path, "w") as fh:
-        json.dump(doc, fh, separators=(",", ":"))
-        fh.write("\n")
-    print(f"wrote {path} ({len(out_cases)} cases)", file=sys.stderr)
+    write_json("welch_reference.json", doc)
     write_cwt_reference()
 
 
@@ -118,7 +114,11 @@ def write_cwt_reference():
         "sample_indices": indices,
         "magnitude_over_sqrt_scale": magnitude,
     }
-    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "cwt_pywt_reference.json")
+    write_json("cwt_pywt_reference.json", doc)
+
+
+def write_json(name, doc):
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), name)
     with open(path, "w") as fh:
         json.dump(doc, fh, separators=(",", ":"))
         fh.write("\n")
