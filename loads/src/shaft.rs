@@ -54,11 +54,14 @@
 //! Von Mises at the surface: √(σ² + 3τ²), largest over θ:
 //! √((|N/A| + |M_b|/W)² + 3τ²).
 //!
-//! Transverse shear from V is **not** included in τ: it is zero at the
-//! surface points of largest bending stress and small against bending at a
-//! section this far from the supports (its peak, 4|V|/(3A) for a solid
-//! section, is (4/3)·(|V|/|M_b|)·(W/A) = |V|D/(6|M_b|) of the bending peak).
-//! `SectionForces::shear_n` carries V for anyone who needs it.
+//! Transverse shear from V is **not** included in τ: it vanishes at the
+//! surface points of largest bending stress, where fatigue cracks start, and
+//! peaks on the neutral axis, where σ from bending is zero. For a solid
+//! section its peak 4|V|/(3A) is |V|D/(6|M_b|) of the bending peak |M_b|/W;
+//! with the bottom reaction as the only load below the cut, |M_b| =
+//! |V|(z_s − z_b), so the ratio is D/(6(z_s − z_b)): 9 % for
+//! [`ShaftModel::default_hydrocone`]. `SectionForces::shear_n` carries V for
+//! anyone who needs it.
 //!
 //! A beam finite-element model (faer) for more supports or a stepped shaft is
 //! out of scope for now: the two-support beam above is statically
