@@ -276,7 +276,7 @@ pub fn write_shaft(out: &mut OutDir, result: &ShaftResult, opts: &SpectralOption
 
 /// Cone of influence as the lowest reliable frequency at each time.
 fn coi_frequency(sc: &loads::Scalogram) -> Vec<f64> {
-    sc.coi_hz.clone()
+    sc.coi_min_frequency_hz()
 }
 
 /// How a stress signal's residue is closed.
