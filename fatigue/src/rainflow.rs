@@ -1,0 +1,374 @@
+//! Reversal extraction and rainflow counting (ASTM E1049-85 §5.4.4 and §5.4.5).
+//!
+//! The hot path is one pass over the samples: a [`ReversalFilter`] turns samples into turning
+//! points and hands each one straight to a [`Counter`], whose stack holds only the points not yet
+//! paired. Nothing is allocated per sample apart from pushes onto the output `Vec`.
+
+use crate::error::FatigueError;
+
+/// One counted rainflow cycle (or half cycle).
+///
+/// `start` and `end` are the sample indices of the two turning points that bound the range, in
+/// the order in which they occur in the counted history. For [`Residue::Repeat`] the counted
+/// history wraps round the end of the record, so a cycle closed across the wrap has
+/// `end < start`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Cycle {
+    /// Stress (or load) range |x_start − x_end|, exact (no class quantisation).
+    pub range: f64,
+    /// Mean ½(x_start + x_end).
+    pub mean: f64,
+    /// 1.0 for a full cycle, 0.5 for a half cycle.
+    pub count: f64,
+    /// Sample index of the first turning point of the range.
+    pub start: usize,
+    /// Sample index of the second turning point of the range.
+    pub end: usize,
+}
+
+/// What to do with the residue: the turning points left unpaired at the end of the record.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub enum Residue {
+    /// ASTM E1049-85 §5.4.4: the residue is counted as half cycles (count 0.5).
+    #[default]
+    Half,
+    /// The record is one block of a repeating history (ASTM E1049-85 §5.4.5): the turning points
+    /// are rotated to start (and end) at the absolute maximum and counted as a closed history, so
+    /// every cycle is a full cycle.
+    Repeat,
+}
+
+/// A turning point: value and sample index.
+#[derive(Clone, Copy, Debug)]
+struct Point {
+    value: f64,
+    index: usize,
+}
+
+/// Streaming turning-point detector.
+///
+/// A sample is a reversal when the signal changes direction there; equal neighbours (plateaus)
+/// are skipped, so a plateau at a turn yields one reversal, at the plateau's **last** sample
+/// (the sample just before the signal leaves it; the convention of the Python `rainflow`
+/// package). Points on a monotone run are not reversals. The first and the last sample are
+/// reversals by definition; the caller emits them.
+struct ReversalFilter {
+    /// The latest sample seen: the candidate reversal.
+    prev: Point,
+    /// Direction of the last non-zero step: +1 rising, −1 falling, 0 none yet.
+    direction: i8,
+}
+
+impl ReversalFilter {
+    #[inline(always)]
+    fn new(first: Point) -> Self {
+        Self {
+            prev: first,
+            direction: 0,
+        }
+    }
+
+    /// Feed the next point; returns the previous point if the signal turned there.
+    #[inline(always)]
+    fn push(&mut self, p: Point) -> Option<Point> {
+        let turned = if p.value > self.prev.value {
+            let turned = self.direction < 0;
+            self.direction = 1;
+            turned
+        } else if p.value < self.prev.value {
+            let turned = self.direction > 0;
+            self.direction = -1;
+            turned
+        } else {
+            false
+        };
+        let candidate = self.prev;
+        self.prev = p;
+        turned.then_some(candidate)
+    }
+
+    /// The last point fed (the closing reversal).
+    #[inline(always)]
+    fn last(&self) -> Point {
+        self.prev
+    }
+}
+
+#[inline(always)]
+fn cycle(a: Point, b: Point, count: f64) -> Cycle {
+    Cycle {
+        range: (a.value - b.value).abs(),
+        mean: 0.5 * (a.value + b.value),
+        count,
+        start: a.index,
+        end: b.index,
+    }
+}
+
+/// Three-point rainflow stack.
+///
+/// With `HALF = true` this is ASTM E1049-85 §5.4.4 (a range that contains the starting point
+/// is counted as a half cycle and the starting point discarded); with `HALF = false` it is the
+/// simplified method for repeating histories §5.4.5 (every closed range is a full cycle; only
+/// valid on a history that starts and ends at its absolute maximum or minimum).
+///
+/// **Invariant:** after every `push`, the ranges between consecutive stack points strictly
+/// decrease from the bottom of the stack to its top.
+struct Counter<const HALF: bool> {
+    stack: Vec<Point>,
+}
+
+impl<const HALF: bool> Counter<HALF> {
+    fn new() -> Self {
+        Self {
+            stack: Vec::with_capacity(64),
+        }
+    }
+
+    #[inline(always)]
+    fn push(&mut self, p: Point, out: &mut Vec<Cycle>) {
+        self.stack.push(p);
+        while let [.., x1, x2, x3] = self.stack[..] {
+            let range_x = (x3.value - x2.value).abs();
+            let range_y = (x2.value - x1.value).abs();
+            if range_x < range_y {
+                return;
+            }
+            let n = self.stack.len();
+            if HALF && n == 3 {
+                // Y contains the starting point: half cycle, discard the starting point.
+                out.push(cycle(x1, x2, 0.5));
+                self.stack.remove(0);
+            } else {
+                // Count Y as one cycle; discard its peak and valley.
+                out.push(cycle(x1, x2, 1.0));
+                self.stack.truncate(n - 3);
+                self.stack.push(x3);
+            }
+        }
+    }
+
+    /// Count what is left as half cycles (§5.4.4 residue).
+    fn finish_half(self, out: &mut Vec<Cycle>) {
+        out.extend(self.stack.windows(2).map(|w| cycle(w[0], w[1], 0.5)));
+    }
+}
+
+/// Samples per block of the reversal scan: the finiteness check and the branch-free turning
+/// point detection run over one block (in L1) before its reversals are counted.
+const BLOCK: usize = 1024;
+
+/// Index of the first non-finite sample of `block`, if any (vectorisable fast path).
+#[inline(always)]
+fn first_non_finite(block: &[f64]) -> Option<usize> {
+    if block.iter().fold(true, |ok, x| ok & x.is_finite()) {
+        None
+    } else {
+        block.iter().position(|x| !x.is_finite())
+    }
+}
+
+/// Sample indices of the turning points (reversals) of `signal`.
+///
+/// The first and the last sample are always reversals (a single sample gives `[0]`, an empty
+/// signal nothing). An interior sample is a reversal when the signal changes direction there;
+/// points on a monotone run are skipped, and a plateau at a turn counts once, at its last
+/// sample. Consecutive reversals therefore strictly alternate between peaks and valleys, except
+/// that a constant signal gives `[0, n − 1]`.
+///
+/// Non-finite samples are not rejected here (NaN compares as a plateau); [`rainflow`] rejects
+/// them.
+pub fn reversals(signal: &[f64]) -> Vec<usize> {
+    let mut out = Vec::new();
+    // Without the finiteness check the scan cannot fail.
+    let _ = for_each_reversal::<false>(signal, |p| out.push(p.index));
+    out
+}
+
+/// Calls `emit` for every reversal of `signal`, in order (see [`reversals`]). With `CHECK`, stops
+/// at the first non-finite sample and returns its index (reversals before it may have been
+/// emitted).
+///
+/// Same rule as [`ReversalFilter`], written branch-free over blocks: every sample's candidate
+/// is stored and the write position advanced only at a turn, so the unpredictable direction
+/// changes of a noisy signal cost no mispredicted branches.
+#[inline(always)]
+fn for_each_reversal<const CHECK: bool>(
+    signal: &[f64],
+    mut emit: impl FnMut(Point),
+) -> Result<(), usize> {
+    let Some((&first, rest)) = signal.split_first() else {
+        return Ok(());
+    };
+    if CHECK && !first.is_finite() {
+        return Err(0);
+    }
+    emit(Point {
+        value: first,
+        index: 0,
+    });
+    if rest.is_empty() {
+        return Ok(());
+    }
+    let mut values = [0.0f64; BLOCK];
+    let mut indices = [0usize; BLOCK];
+    let (mut prev, mut prev_index) = (first, 0usize);
+    // Direction of the last non-zero step: +1 rising, −1 falling, 0 none yet.
+    let mut direction = 0i32;
+    let mut base = 1;
+    for block in rest.chunks(BLOCK) {
+        if CHECK && let Some(offset) = first_non_finite(block) {
+            return Err(base + offset);
+        }
+        let mut found = 0;
+        for (offset, &x) in block.iter().enumerate() {
+            let up = x > prev;
+            let down = x < prev;
+            let turned = (up & (direction < 0)) | (down & (direction > 0));
+            values[found] = prev;
+            indices[found] = prev_index;
+            found += usize::from(turned);
+            direction = if up | down {
+                i32::from(up) - i32::from(down)
+            } else {
+                direction
+            };
+            prev = x;
+            prev_index = base + offset;
+        }
+        for (&value, &index) in values[..found].iter().zip(&indices[..found]) {
+            emit(Point { value, index });
+        }
+        base += block.len();
+    }
+    emit(Point {
+        value: prev,
+        index: prev_index,
+    });
+    Ok(())
+}
+
+fn checked<T>(result: Result<T, usize>, signal: &[f64]) -> Result<T, FatigueError> {
+    result.map_err(|index| FatigueError::NonFiniteSample {
+        index,
+        value: signal[index],
+    })
+}
+
+/// Rainflow-count `signal` (ASTM E1049-85), exact values.
+///
+/// Cycles come out in the order in which they close; the residue (for [`Residue::Half`]) comes
+/// last, from the oldest point on. Ranges of 0 occur only for a constant signal (one half
+/// cycle between the first and the last sample, as ASTM's "first and last points are
+/// reversals" implies; none with [`Residue::Repeat`]).
+///
+/// With [`Residue::Repeat`] the reversals are rotated to start at the first occurrence of the
+/// absolute maximum, the block is closed by that maximum again (the junction between the last
+/// and the first sample is treated as the signal continues into the next block, so it may merge
+/// or drop reversals), and counted by §5.4.5: all cycles are full and the residue is empty.
+///
+/// # Errors
+/// [`FatigueError::NonFiniteSample`] naming the first NaN or infinite sample.
+pub fn rainflow(signal: &[f64], residue: Residue) -> Result<Vec<Cycle>, FatigueError> {
+    match residue {
+        Residue::Half => rainflow_half(signal),
+        Residue::Repeat => rainflow_repeat(signal),
+    }
+}
+
+fn rainflow_half(signal: &[f64]) -> Result<Vec<Cycle>, FatigueError> {
+    let mut out = Vec::new();
+    let mut counter = Counter::<true>::new();
+    checked(
+        for_each_reversal::<true>(signal, |p| counter.push(p, &mut out)),
+        signal,
+    )?;
+    counter.finish_half(&mut out);
+    Ok(out)
+}
+
+fn rainflow_repeat(signal: &[f64]) -> Result<Vec<Cycle>, FatigueError> {
+    let mut out = Vec::new();
+    let mut points = Vec::new();
+    checked(
+        for_each_reversal::<true>(signal, |p| points.push(p)),
+        signal,
+    )?;
+    if points.len() < 2 {
+        return Ok(out);
+    }
+    // First occurrence of the absolute maximum (points are finite: total order).
+    let mut k = 0;
+    for (i, p) in points.iter().enumerate() {
+        if p.value > points[k].value {
+            k = i;
+        }
+    }
+    let start = points[k];
+    let mut counter = Counter::<false>::new();
+    counter.push(start, &mut out);
+    let mut filter = ReversalFilter::new(start);
+    let rotated = points[k + 1..]
+        .iter()
+        .chain(&points[..k])
+        .chain(std::iter::once(&start));
+    for &p in rotated {
+        if let Some(r) = filter.push(p) {
+            counter.push(r, &mut out);
+        }
+    }
+    // The closing maximum pairs off everything; only it remains (two equal points for a
+    // constant signal).
+    counter.push(filter.last(), &mut out);
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn non_finite_found_across_blocks() {
+        let mut s = vec![0.0; 3 * BLOCK];
+        assert_eq!(for_each_reversal::<true>(&s, |_| {}), Ok(()));
+        s[BLOCK + 500] = f64::NAN;
+        s[BLOCK + 700] = f64::INFINITY;
+        assert_eq!(for_each_reversal::<true>(&s, |_| {}), Err(BLOCK + 500));
+        s[0] = f64::NEG_INFINITY;
+        assert_eq!(for_each_reversal::<true>(&s, |_| {}), Err(0));
+    }
+
+    #[test]
+    fn block_scan_agrees_with_streaming_filter() {
+        // A signal longer than a block, with plateaus across block boundaries.
+        let s: Vec<f64> = (0..5000u32)
+            .map(|i| f64::from((i / 5) * 7919 % 13 / 3))
+            .collect();
+        let mut expected = vec![0];
+        let mut filter = ReversalFilter::new(Point {
+            value: s[0],
+            index: 0,
+        });
+        for (index, &value) in s.iter().enumerate().skip(1) {
+            if let Some(p) = filter.push(Point { value, index }) {
+                expected.push(p.index);
+            }
+        }
+        expected.push(s.len() - 1);
+        assert!(expected.len() > 100);
+        assert_eq!(reversals(&s), expected);
+    }
+
+    #[test]
+    fn reversals_of_short_signals() {
+        assert!(reversals(&[]).is_empty());
+        assert_eq!(reversals(&[3.0]), vec![0]);
+        assert_eq!(reversals(&[3.0, 3.0]), vec![0, 1]);
+        assert_eq!(reversals(&[0.0, 1.0, 2.0]), vec![0, 2]);
+        // Plateau at a peak: its last sample; plateau on a monotone run: nothing.
+        assert_eq!(reversals(&[0.0, 2.0, 2.0, 2.0, 0.0]), vec![0, 3, 4]);
+        assert_eq!(reversals(&[0.0, 1.0, 1.0, 2.0, 0.0]), vec![0, 3, 4]);
+        // Plateau at the start stays at sample 0, plateau at the end at the last sample.
+        assert_eq!(reversals(&[1.0, 1.0, 0.0, 0.0]), vec![0, 3]);
+    }
+}
