@@ -1,12 +1,13 @@
 //! Rainflow throughput on a 10⁷-sample random walk + sine (issue 2 target: ≥ 10⁸ samples/s on
 //! one core). Criterion reports `thrpt` in elements (= samples) per second; after the criterion
-//! runs, a best-of-5 wall-clock figure is printed as `samples/s` for each variant.
+//! runs, best-of-10 wall-clock and on-CPU (thread schedstat) figures are printed as `samples/s`
+//! for each variant; on a shared machine the on-CPU figure is the one-core throughput.
 
 use std::hint::black_box;
 use std::time::Instant;
 
 use criterion::{Criterion, Throughput};
-use krossa_fatigue::{Residue, rainflow, reversals};
+use krossa_fatigue::{Residue, rainflow, rainflow_into, reversals};
 
 const SAMPLES: usize = 10_000_000;
 
@@ -38,15 +39,33 @@ fn signal() -> Vec<f64> {
         .collect()
 }
 
-fn best_of(runs: usize, mut f: impl FnMut() -> usize) -> (f64, usize) {
-    let mut best = f64::INFINITY;
+/// Nanoseconds this thread has spent on a CPU (first field of `/proc/thread-self/schedstat`),
+/// if the kernel exposes it. On a shared machine this, unlike wall time, excludes the time the
+/// thread waited for a core.
+fn thread_cpu_ns() -> Option<u64> {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()?
+        .split_whitespace()
+        .next()?
+        .parse()
+        .ok()
+}
+
+/// Best wall-clock and best on-CPU seconds over `runs` calls of `f`, and `f`'s last result.
+fn best_of(runs: usize, mut f: impl FnMut() -> usize) -> (f64, Option<f64>, usize) {
+    let (mut wall, mut cpu) = (f64::INFINITY, None::<f64>);
     let mut out = 0;
     for _ in 0..runs {
+        let cpu_start = thread_cpu_ns();
         let t = Instant::now();
         out = f();
-        best = best.min(t.elapsed().as_secs_f64());
+        wall = wall.min(t.elapsed().as_secs_f64());
+        if let (Some(a), Some(b)) = (cpu_start, thread_cpu_ns()) {
+            let seconds = (b - a) as f64 * 1e-9;
+            cpu = Some(cpu.map_or(seconds, |c| c.min(seconds)));
+        }
     }
-    (best, out)
+    (wall, cpu, out)
 }
 
 fn main() {
@@ -61,19 +80,54 @@ fn main() {
         group.bench_function("repeat", |b| {
             b.iter(|| rainflow(black_box(&s), Residue::Repeat).map(|c| c.len()))
         });
+        let mut reused = Vec::new();
+        group.bench_function("half_into_reused_vec", |b| {
+            b.iter(|| {
+                reused.clear();
+                rainflow_into(black_box(&s), Residue::Half, &mut reused).map(|()| reused.len())
+            })
+        });
         group.bench_function("reversals", |b| b.iter(|| reversals(black_box(&s)).len()));
         group.finish();
     }
     criterion.final_summary();
 
-    for (name, residue) in [("half", Residue::Half), ("repeat", Residue::Repeat)] {
-        let (seconds, cycles) = best_of(5, || {
-            rainflow(black_box(&s), residue).map_or(0, |c| c.len())
-        });
+    let mut reused = Vec::new();
+    let variants: [(&str, Box<dyn FnMut() -> usize + '_>); 3] = [
+        (
+            "half",
+            Box::new(|| rainflow(black_box(&s), Residue::Half).map_or(0, |c| c.len())),
+        ),
+        (
+            "repeat",
+            Box::new(|| rainflow(black_box(&s), Residue::Repeat).map_or(0, |c| c.len())),
+        ),
+        (
+            "half, into a reused Vec",
+            Box::new(|| {
+                reused.clear();
+                rainflow_into(black_box(&s), Residue::Half, &mut reused)
+                    .map_or(0, |()| reused.len())
+            }),
+        ),
+    ];
+    for (name, mut f) in variants {
+        let (wall, cpu, cycles) = best_of(10, &mut f);
+        let cpu_figure = cpu.map_or_else(
+            || "on-CPU time unavailable".to_string(),
+            |c| {
+                format!(
+                    "best on-CPU {:.2} ms -> {:.3e} samples/s",
+                    c * 1e3,
+                    SAMPLES as f64 / c
+                )
+            },
+        );
         println!(
-            "rainflow {name}: {SAMPLES} samples, {cycles} cycles, best {:.2} ms -> {:.3e} samples/s",
-            seconds * 1e3,
-            SAMPLES as f64 / seconds
+            "rainflow {name}: {SAMPLES} samples, {cycles} cycles; best wall {:.2} ms -> {:.3e} \
+             samples/s; {cpu_figure}",
+            wall * 1e3,
+            SAMPLES as f64 / wall
         );
     }
 }

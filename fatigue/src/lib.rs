@@ -6,7 +6,7 @@
 //! operating time, and the direct + shear interaction check. The crate knows nothing about
 //! crushers, DEM or shafts: it sees a slice of samples in Pa.
 //!
-//! ## Rainflow ([`reversals`], [`rainflow`])
+//! ## Rainflow ([`reversals`], [`rainflow`], [`rainflow_into`])
 //!
 //! Turning points are extracted (plateaus count once, at their last sample; points on monotone
 //! runs are dropped; the first and last sample are turning points), then counted by the
@@ -61,4 +61,4 @@ pub use histogram::{
     Bins, Histogram, MAX_BINS, MAX_MATRIX_CELLS, RainflowMatrix, rainflow_matrix, range_histogram,
 };
 pub use life::{InteractionCheck, LifeAssessment, SECONDS_PER_YEAR, assess, interaction_check};
-pub use rainflow::{Cycle, Residue, rainflow, reversals};
+pub use rainflow::{Cycle, Residue, rainflow, rainflow_into, reversals};

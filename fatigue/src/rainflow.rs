@@ -138,12 +138,14 @@ impl<const HALF: bool> Counter<HALF> {
             if HALF && n == 3 {
                 // Y contains the starting point: half cycle, discard the starting point.
                 out.push(cycle(x1, x2, 0.5));
-                self.stack.remove(0);
+                self.stack[0] = x2;
+                self.stack[1] = x3;
+                self.stack.truncate(2);
             } else {
                 // Count Y as one cycle; discard its peak and valley.
                 out.push(cycle(x1, x2, 1.0));
-                self.stack.truncate(n - 3);
-                self.stack.push(x3);
+                self.stack[n - 3] = x3;
+                self.stack.truncate(n - 2);
             }
         }
     }
@@ -176,75 +178,87 @@ fn first_non_finite(block: &[f64]) -> Option<usize> {
 /// sample. Consecutive reversals therefore strictly alternate between peaks and valleys, except
 /// that a constant signal gives `[0, n − 1]`.
 ///
-/// Non-finite samples are not rejected here (NaN compares as a plateau); [`rainflow`] rejects
-/// them.
+/// Non-finite samples are not rejected here (the result is then unspecified, but there is no
+/// panic); [`rainflow`] rejects them.
 pub fn reversals(signal: &[f64]) -> Vec<usize> {
     let mut out = Vec::new();
     // Without the finiteness check the scan cannot fail.
-    let _ = for_each_reversal::<false>(signal, |p| out.push(p.index));
+    let _ = for_each_reversal::<false>(signal, |indices| out.extend_from_slice(indices));
     out
 }
 
-/// Calls `emit` for every reversal of `signal`, in order (see [`reversals`]). With `CHECK`, stops
-/// at the first non-finite sample and returns its index (reversals before it may have been
-/// emitted).
+/// Calls `emit` with the sample indices of the reversals of `signal` (see [`reversals`]), in
+/// order, a block at a time (one call per block keeps the caller's counting loop inlined). With
+/// `CHECK`, stops at the first non-finite sample and returns its index (reversals before it may
+/// have been emitted).
 ///
-/// Same rule as [`ReversalFilter`], written branch-free over blocks: every sample's candidate
-/// is stored and the write position advanced only at a turn, so the unpredictable direction
-/// changes of a noisy signal cost no mispredicted branches.
+/// Same rule as [`ReversalFilter`], written branch-free over blocks. The candidate reversal at
+/// sample j is always sample j − 1 (on a plateau, the latest sample of it), so only its index is
+/// stored, at every sample, and the write position advances only at a turn: the unpredictable
+/// direction changes of a noisy signal cost no mispredicted branches. The direction state is
+/// one bool, seeded from the first step that leaves the starting value. A block without equal
+/// neighbours (the usual case for measured or simulated stress) takes a shorter loop in which a
+/// turn is just a change of the step direction.
 #[inline(always)]
 fn for_each_reversal<const CHECK: bool>(
     signal: &[f64],
-    mut emit: impl FnMut(Point),
+    mut emit: impl FnMut(&[usize]),
 ) -> Result<(), usize> {
-    let Some((&first, rest)) = signal.split_first() else {
+    let Some(&first) = signal.first() else {
         return Ok(());
     };
     if CHECK && !first.is_finite() {
         return Err(0);
     }
-    emit(Point {
-        value: first,
-        index: 0,
-    });
-    if rest.is_empty() {
+    emit(&[0]);
+    let last = signal.len() - 1;
+    if last == 0 {
         return Ok(());
     }
-    let mut values = [0.0f64; BLOCK];
-    let mut indices = [0usize; BLOCK];
-    let (mut prev, mut prev_index) = (first, 0usize);
-    // Direction of the last non-zero step: +1 rising, −1 falling, 0 none yet.
-    let mut direction = 0i32;
+    // Seed: the direction of the first step away from the starting value (a leading plateau
+    // is no turn). A constant signal has no such step; any seed works.
+    let mut rising = signal
+        .iter()
+        .find(|&&x| x != first)
+        .is_some_and(|&x| x > first);
+    let mut found_at = [0usize; BLOCK];
+    let mut prev = first;
     let mut base = 1;
-    for block in rest.chunks(BLOCK) {
+    for block in signal[1..].chunks(BLOCK) {
         if CHECK && let Some(offset) = first_non_finite(block) {
             return Err(base + offset);
         }
         let mut found = 0;
-        for (offset, &x) in block.iter().enumerate() {
-            let up = x > prev;
-            let down = x < prev;
-            let turned = (up & (direction < 0)) | (down & (direction > 0));
-            values[found] = prev;
-            indices[found] = prev_index;
-            found += usize::from(turned);
-            direction = if up | down {
-                i32::from(up) - i32::from(down)
-            } else {
-                direction
-            };
-            prev = x;
-            prev_index = base + offset;
+        let plateau_free = block[0] != prev
+            && block
+                .iter()
+                .zip(&block[1..])
+                .fold(true, |free, (a, b)| free & (a != b));
+        if plateau_free {
+            // No two equal neighbours: every step is up or down, and a turn is a change of it.
+            for (offset, &x) in block.iter().enumerate() {
+                let up = x > prev;
+                found_at[found & (BLOCK - 1)] = base + offset - 1;
+                found += usize::from(up != rising);
+                rising = up;
+                prev = x;
+            }
+        } else {
+            for (offset, &x) in block.iter().enumerate() {
+                let up = x > prev;
+                let down = x < prev;
+                let turned = (rising & down) | (!rising & up);
+                // Index of the previous sample, the candidate.
+                found_at[found & (BLOCK - 1)] = base + offset - 1;
+                found += usize::from(turned);
+                rising = up | (rising & !down);
+                prev = x;
+            }
         }
-        for (&value, &index) in values[..found].iter().zip(&indices[..found]) {
-            emit(Point { value, index });
-        }
+        emit(&found_at[..found]);
         base += block.len();
     }
-    emit(Point {
-        value: prev,
-        index: prev_index,
-    });
+    emit(&[last]);
     Ok(())
 }
 
@@ -270,32 +284,55 @@ fn checked<T>(result: Result<T, usize>, signal: &[f64]) -> Result<T, FatigueErro
 /// # Errors
 /// [`FatigueError::NonFiniteSample`] naming the first NaN or infinite sample.
 pub fn rainflow(signal: &[f64], residue: Residue) -> Result<Vec<Cycle>, FatigueError> {
-    match residue {
-        Residue::Half => rainflow_half(signal),
-        Residue::Repeat => rainflow_repeat(signal),
-    }
-}
-
-fn rainflow_half(signal: &[f64]) -> Result<Vec<Cycle>, FatigueError> {
     let mut out = Vec::new();
-    let mut counter = Counter::<true>::new();
-    checked(
-        for_each_reversal::<true>(signal, |p| counter.push(p, &mut out)),
-        signal,
-    )?;
-    counter.finish_half(&mut out);
+    rainflow_into(signal, residue, &mut out)?;
     Ok(out)
 }
 
-fn rainflow_repeat(signal: &[f64]) -> Result<Vec<Cycle>, FatigueError> {
-    let mut out = Vec::new();
+/// [`rainflow`] appending to `out`: reusing one buffer over many signals (e.g. every point
+/// round a shaft section) saves the allocation and first-touch page faults of a fresh `Vec`.
+///
+/// # Errors
+/// As [`rainflow`]; on error `out` holds what was appended before the offending sample.
+pub fn rainflow_into(
+    signal: &[f64],
+    residue: Residue,
+    out: &mut Vec<Cycle>,
+) -> Result<(), FatigueError> {
+    match residue {
+        Residue::Half => rainflow_half(signal, out),
+        Residue::Repeat => rainflow_repeat(signal, out),
+    }
+}
+
+fn rainflow_half(signal: &[f64], out: &mut Vec<Cycle>) -> Result<(), FatigueError> {
+    let mut counter = Counter::<true>::new();
+    checked(
+        for_each_reversal::<true>(signal, |indices| {
+            for &index in indices {
+                let value = signal[index];
+                counter.push(Point { value, index }, out);
+            }
+        }),
+        signal,
+    )?;
+    counter.finish_half(out);
+    Ok(())
+}
+
+fn rainflow_repeat(signal: &[f64], out: &mut Vec<Cycle>) -> Result<(), FatigueError> {
     let mut points = Vec::new();
     checked(
-        for_each_reversal::<true>(signal, |p| points.push(p)),
+        for_each_reversal::<true>(signal, |indices| {
+            points.extend(indices.iter().map(|&index| Point {
+                value: signal[index],
+                index,
+            }));
+        }),
         signal,
     )?;
     if points.len() < 2 {
-        return Ok(out);
+        return Ok(());
     }
     // First occurrence of the absolute maximum (points are finite: total order).
     let mut k = 0;
@@ -306,7 +343,7 @@ fn rainflow_repeat(signal: &[f64]) -> Result<Vec<Cycle>, FatigueError> {
     }
     let start = points[k];
     let mut counter = Counter::<false>::new();
-    counter.push(start, &mut out);
+    counter.push(start, out);
     let mut filter = ReversalFilter::new(start);
     let rotated = points[k + 1..]
         .iter()
@@ -314,13 +351,13 @@ fn rainflow_repeat(signal: &[f64]) -> Result<Vec<Cycle>, FatigueError> {
         .chain(std::iter::once(&start));
     for &p in rotated {
         if let Some(r) = filter.push(p) {
-            counter.push(r, &mut out);
+            counter.push(r, out);
         }
     }
     // The closing maximum pairs off everything; only it remains (two equal points for a
     // constant signal).
-    counter.push(filter.last(), &mut out);
-    Ok(out)
+    counter.push(filter.last(), out);
+    Ok(())
 }
 
 #[cfg(test)]
@@ -338,25 +375,64 @@ mod tests {
         assert_eq!(for_each_reversal::<true>(&s, |_| {}), Err(0));
     }
 
-    #[test]
-    fn block_scan_agrees_with_streaming_filter() {
-        // A signal longer than a block, with plateaus across block boundaries.
-        let s: Vec<f64> = (0..5000u32)
-            .map(|i| f64::from((i / 5) * 7919 % 13 / 3))
-            .collect();
+    fn streaming_reversals(s: &[f64]) -> Vec<usize> {
+        let Some(&value) = s.first() else {
+            return Vec::new();
+        };
         let mut expected = vec![0];
-        let mut filter = ReversalFilter::new(Point {
-            value: s[0],
-            index: 0,
-        });
+        let mut filter = ReversalFilter::new(Point { value, index: 0 });
         for (index, &value) in s.iter().enumerate().skip(1) {
             if let Some(p) = filter.push(Point { value, index }) {
                 expected.push(p.index);
             }
         }
-        expected.push(s.len() - 1);
+        if s.len() > 1 {
+            expected.push(s.len() - 1);
+        }
+        expected
+    }
+
+    #[test]
+    fn block_scan_agrees_with_streaming_filter() {
+        // Longer than a block, with plateaus (runs of 5) across block boundaries.
+        let s: Vec<f64> = (0..5000u32)
+            .map(|i| f64::from((i / 5) * 7919 % 13 / 3))
+            .collect();
+        let expected = streaming_reversals(&s);
         assert!(expected.len() > 100);
         assert_eq!(reversals(&s), expected);
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig {
+            cases: 64, failure_persistence: None, ..Default::default()
+        })]
+        #[test]
+        fn block_scan_agrees_with_streaming_filter_on_random_signals(
+            s in proptest::collection::vec(-3i8..=3, 0..3000),
+            run in 1usize..8,
+        ) {
+            // Small integer values in runs: plateaus, also at the start and across blocks.
+            let s: Vec<f64> = s.iter().flat_map(|&v| std::iter::repeat_n(f64::from(v), run)).collect();
+            proptest::prop_assert_eq!(reversals(&s), streaming_reversals(&s));
+        }
+
+        #[test]
+        fn block_scan_agrees_on_mostly_plateau_free_signals(
+            s in proptest::collection::vec(-1.0e3..1.0e3f64, 0..5000),
+            plateaus in proptest::collection::vec(0usize..5000, 0..3),
+        ) {
+            // Continuous values (the plateau-free fast path) with a few plateaus inserted, so
+            // that both paths and the switches between them are exercised.
+            let mut s = s;
+            for &at in &plateaus {
+                if at < s.len() {
+                    let v = s[at];
+                    s.insert(at, v);
+                }
+            }
+            proptest::prop_assert_eq!(reversals(&s), streaming_reversals(&s));
+        }
     }
 
     #[test]
