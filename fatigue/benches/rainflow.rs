@@ -68,6 +68,9 @@ fn best_of(runs: usize, mut f: impl FnMut() -> usize) -> (f64, Option<f64>, usiz
     (wall, cpu, out)
 }
 
+/// A named benchmark body returning the number of cycles.
+type Variant<'a> = (&'static str, Box<dyn FnMut() -> usize + 'a>);
+
 fn main() {
     let s = signal();
     let mut criterion = Criterion::default().sample_size(10).configure_from_args();
@@ -93,7 +96,7 @@ fn main() {
     criterion.final_summary();
 
     let mut reused = Vec::new();
-    let variants: [(&str, Box<dyn FnMut() -> usize + '_>); 3] = [
+    let variants: [Variant<'_>; 3] = [
         (
             "half",
             Box::new(|| rainflow(black_box(&s), Residue::Half).map_or(0, |c| c.len())),
