@@ -24,6 +24,12 @@ pub enum FatigueError {
         /// The valid categories for that kind, ready to print (e.g. "160, 140, …, 36").
         valid: String,
     },
+    /// The residue option is neither "half" nor "repeat".
+    #[error("unknown residue option {requested:?}; valid options are \"half\" and \"repeat\"")]
+    UnknownResidue {
+        /// The text given.
+        requested: String,
+    },
     /// A partial factor γ_Ff or γ_Mf is not a finite number ≥ 1.
     #[error("partial factor {name} = {value} must be a finite number >= 1")]
     InvalidPartialFactor {

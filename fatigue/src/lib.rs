@@ -22,6 +22,13 @@
 //!
 //! **Invariant:** the largest counted range equals max − min of the signal.
 //!
+//! **Invariant:** with [`Residue::Repeat`], the cycles are exactly what counting the record three
+//! times over adds to counting it twice over (tested), and none is a half cycle.
+//!
+//! Speed: one pass, blocks of 1024 samples, a branch-free turning-point scan and the counting
+//! stack; no allocation per sample beyond the output. `cargo bench -p krossa-fatigue --bench
+//! rainflow` prints samples/s for a 10⁷-sample record.
+//!
 //! ## Histograms ([`range_histogram`], [`rainflow_matrix`])
 //!
 //! Explicit edges or a bin width; bins `[e_i, e_{i+1})`, the last one closed. A cycle outside

@@ -1,8 +1,11 @@
 //! Reversal extraction and rainflow counting (ASTM E1049-85 §5.4.4 and §5.4.5).
 //!
-//! The hot path is one pass over the samples: a [`ReversalFilter`] turns samples into turning
-//! points and hands each one straight to a [`Counter`], whose stack holds only the points not yet
-//! paired. Nothing is allocated per sample apart from pushes onto the output `Vec`.
+//! The hot path is one pass over the samples, a block of [`BLOCK`] samples at a time: a
+//! vectorisable finiteness check, a branch-free turning-point scan (`for_each_reversal`) that
+//! writes the block's reversal indices to a stack buffer, and the three-point [`Counter`], whose
+//! stack holds only the points not yet paired. Nothing is allocated per sample apart from pushes
+//! onto the output `Vec`. [`ReversalFilter`] is the same turning-point rule one point at a time,
+//! used to close a repeating block and as the scan's test oracle.
 
 use crate::error::FatigueError;
 
@@ -36,6 +39,30 @@ pub enum Residue {
     /// are rotated to start (and end) at the absolute maximum and counted as a closed history, so
     /// every cycle is a full cycle.
     Repeat,
+}
+
+impl std::str::FromStr for Residue {
+    type Err = FatigueError;
+
+    /// `"half"` or `"repeat"` (case ignored), as [`fmt::Display`](std::fmt::Display) writes them.
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        match text.trim().to_ascii_lowercase().as_str() {
+            "half" => Ok(Self::Half),
+            "repeat" => Ok(Self::Repeat),
+            _ => Err(FatigueError::UnknownResidue {
+                requested: text.to_string(),
+            }),
+        }
+    }
+}
+
+impl std::fmt::Display for Residue {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Half => "half",
+            Self::Repeat => "repeat",
+        })
+    }
 }
 
 /// A turning point: value and sample index.
@@ -433,6 +460,18 @@ mod tests {
             }
             proptest::prop_assert_eq!(reversals(&s), streaming_reversals(&s));
         }
+    }
+
+    #[test]
+    fn residue_text_round_trips() {
+        for r in [Residue::Half, Residue::Repeat] {
+            assert_eq!(r.to_string().parse::<Residue>(), Ok(r));
+        }
+        assert_eq!(" Repeat ".parse::<Residue>(), Ok(Residue::Repeat));
+        assert!(matches!(
+            "full".parse::<Residue>(),
+            Err(FatigueError::UnknownResidue { .. })
+        ));
     }
 
     #[test]

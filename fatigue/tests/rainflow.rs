@@ -5,6 +5,7 @@
 
 use krossa_fatigue::{Cycle, FatigueError, Residue, rainflow, reversals};
 use proptest::prelude::*;
+use std::collections::BTreeMap;
 
 const ASTM: [f64; 9] = [-2.0, 1.0, -3.0, 5.0, -1.0, 3.0, -4.0, 4.0, -2.0];
 
@@ -360,5 +361,44 @@ proptest! {
                 prop_assert!(w[0] != w[1]);
             }
         }
+    }
+}
+
+/// Cycle counts per exact (range, mean) of half-mode counting of `s` repeated `k` times.
+fn counts_of_repeats(s: &[f64], k: usize) -> BTreeMap<(u64, u64), f64> {
+    let repeated: Vec<f64> = (0..k).flat_map(|_| s.iter().copied()).collect();
+    let mut counts = BTreeMap::new();
+    for c in rainflow(&repeated, Residue::Half).unwrap() {
+        // + 0.0 folds −0.0 into +0.0.
+        *counts
+            .entry((c.range.to_bits(), (c.mean + 0.0).to_bits()))
+            .or_insert(0.0) += c.count;
+    }
+    counts
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 512, failure_persistence: None, ..ProptestConfig::default() })]
+
+    #[test]
+    fn repeat_equals_one_more_block_of_plain_counting(s in any_signal()) {
+        // Independent of the rotation: counting the record three times over, with ASTM half
+        // cycles, adds to the count of twice over exactly one period of the repeating history.
+        let three = counts_of_repeats(&s, 3);
+        let mut extra = counts_of_repeats(&s, 2);
+        for count in extra.values_mut() {
+            *count = -*count;
+        }
+        for (key, count) in three {
+            *extra.entry(key).or_insert(0.0) += count;
+        }
+        extra.retain(|key, count| *count != 0.0 && f64::from_bits(key.0) > 0.0);
+        let mut expected = BTreeMap::new();
+        for c in rainflow(&s, Residue::Repeat).unwrap() {
+            if c.range > 0.0 {
+                *expected.entry((c.range.to_bits(), (c.mean + 0.0).to_bits())).or_insert(0.0) += 1.0;
+            }
+        }
+        prop_assert_eq!(extra, expected);
     }
 }
