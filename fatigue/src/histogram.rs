@@ -96,6 +96,35 @@ pub fn rainflow_matrix(
     })
 }
 
+/// Exceedance (cumulative) spectrum for plotting against an S-N curve: points
+/// (n, Δσ) where n is `scale` times the number of cycles with a range ≥ Δσ, one point per
+/// distinct range, ranges descending (n ascending). `scale` extrapolates a record, e.g.
+/// operating time / record time (the paper's "one year of continuous operation").
+///
+/// # Errors
+/// [`FatigueError::InvalidArgument`] unless `scale` is finite and > 0.
+pub fn exceedance_spectrum(cycles: &[Cycle], scale: f64) -> Result<Vec<(f64, f64)>, FatigueError> {
+    if !(scale.is_finite() && scale > 0.0) {
+        return Err(FatigueError::InvalidArgument {
+            name: "scale",
+            value: scale,
+            requirement: "> 0",
+        });
+    }
+    let mut by_range: Vec<(f64, f64)> = cycles.iter().map(|c| (c.range, c.count)).collect();
+    by_range.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut out: Vec<(f64, f64)> = Vec::new();
+    let mut total = 0.0;
+    for (range, count) in by_range {
+        total += count;
+        match out.last_mut() {
+            Some(last) if last.1 == range => last.0 = total * scale,
+            _ => out.push((total * scale, range)),
+        }
+    }
+    Ok(out)
+}
+
 /// Validated, concrete bin edges for one quantity.
 struct Axis {
     edges: Vec<f64>,

@@ -29,7 +29,7 @@
 //! stack; no allocation per sample beyond the output. `cargo bench -p krossa-fatigue --bench
 //! rainflow` prints samples/s for a 10⁷-sample record.
 //!
-//! ## Histograms ([`range_histogram`], [`rainflow_matrix`])
+//! ## Histograms ([`range_histogram`], [`rainflow_matrix`], [`exceedance_spectrum`])
 //!
 //! Explicit edges or a bin width; bins `[e_i, e_{i+1})`, the last one closed. A cycle outside
 //! explicit edges is an error, never dropped.
@@ -52,6 +52,24 @@
 //! T/D_T (in years of 365.25 days of continuous operation).
 //!
 //! **Invariant:** no function panics on user input; every failure is a [`FatigueError`].
+//!
+//! ## Example
+//!
+//! ```
+//! use krossa_fatigue::{DetailCategory, Ec3Curve, Residue, SECONDS_PER_YEAR, assess, rainflow};
+//!
+//! // A 1 s record of stress in Pa (here the ASTM E1049 example history, in 10 MPa).
+//! let stress: Vec<f64> = [-2.0, 1.0, -3.0, 5.0, -1.0, 3.0, -4.0, 4.0, -2.0]
+//!     .iter()
+//!     .map(|x| x * 10.0e6)
+//!     .collect();
+//! let cycles = rainflow(&stress, Residue::Half)?;
+//! let curve = Ec3Curve::new(DetailCategory::parse("160")?).with_gamma_mf(1.35)?;
+//! let life = assess(&cycles, &curve, 1.0, SECONDS_PER_YEAR)?;
+//! assert_eq!(life.max_range_pa, 90.0e6);
+//! assert!(life.damage_operating > 1.0 && life.life_years < 1.0);
+//! # Ok::<(), krossa_fatigue::FatigueError>(())
+//! ```
 
 mod ec3;
 mod error;
@@ -65,7 +83,8 @@ pub use ec3::{
 };
 pub use error::FatigueError;
 pub use histogram::{
-    Bins, Histogram, MAX_BINS, MAX_MATRIX_CELLS, RainflowMatrix, rainflow_matrix, range_histogram,
+    Bins, Histogram, MAX_BINS, MAX_MATRIX_CELLS, RainflowMatrix, exceedance_spectrum,
+    rainflow_matrix, range_histogram,
 };
 pub use life::{InteractionCheck, LifeAssessment, SECONDS_PER_YEAR, assess, interaction_check};
 pub use rainflow::{Cycle, Residue, rainflow, rainflow_into, reversals};

@@ -1,7 +1,8 @@
 //! Range histograms and rainflow matrices. Counts are sums of 0.5 and 1.0, exact in f64.
 
 use krossa_fatigue::{
-    Bins, Cycle, FatigueError, Residue, rainflow, rainflow_matrix, range_histogram,
+    Bins, Cycle, FatigueError, Residue, exceedance_spectrum, rainflow, rainflow_matrix,
+    range_histogram,
 };
 
 const ASTM: [f64; 9] = [-2.0, 1.0, -3.0, 5.0, -1.0, 3.0, -4.0, 4.0, -2.0];
@@ -94,4 +95,16 @@ fn bad_bins_are_rejected() {
         rainflow_matrix(&spread, &Bins::Width(1e-5), &Bins::Width(1e-5)),
         Err(FatigueError::TooManyBins { .. })
     ));
+}
+
+#[test]
+fn astm_exceedance_spectrum() {
+    let cycles = rainflow(&ASTM, Residue::Half).unwrap();
+    // Ranges 9: 0.5, 8: 1.0, 6: 0.5, 4: 1.5, 3: 0.5 → cumulative 0.5, 1.5, 2, 3.5, 4; ×2.
+    assert_eq!(
+        exceedance_spectrum(&cycles, 2.0).unwrap(),
+        vec![(1.0, 9.0), (3.0, 8.0), (4.0, 6.0), (7.0, 4.0), (8.0, 3.0)]
+    );
+    assert!(exceedance_spectrum(&cycles, 0.0).is_err());
+    assert!(exceedance_spectrum(&[], 1.0).unwrap().is_empty());
 }
