@@ -348,36 +348,35 @@ fn rainflow_half(signal: &[f64], out: &mut Vec<Cycle>) -> Result<(), FatigueErro
 }
 
 fn rainflow_repeat(signal: &[f64], out: &mut Vec<Cycle>) -> Result<(), FatigueError> {
-    let mut points = Vec::new();
+    let mut indices = Vec::new();
     checked(
-        for_each_reversal::<true>(signal, |indices| {
-            points.extend(indices.iter().map(|&index| Point {
-                value: signal[index],
-                index,
-            }));
-        }),
+        for_each_reversal::<true>(signal, |found| indices.extend_from_slice(found)),
         signal,
     )?;
-    if points.len() < 2 {
+    if indices.len() < 2 {
         return Ok(());
     }
-    // First occurrence of the absolute maximum (points are finite: total order).
+    let point = |index: usize| Point {
+        value: signal[index],
+        index,
+    };
+    // First occurrence of the absolute maximum (samples are finite: total order).
     let mut k = 0;
-    for (i, p) in points.iter().enumerate() {
-        if p.value > points[k].value {
+    for (i, &index) in indices.iter().enumerate() {
+        if signal[index] > signal[indices[k]] {
             k = i;
         }
     }
-    let start = points[k];
+    let start = point(indices[k]);
     let mut counter = Counter::<false>::new();
     counter.push(start, out);
     let mut filter = ReversalFilter::new(start);
-    let rotated = points[k + 1..]
+    let rotated = indices[k + 1..]
         .iter()
-        .chain(&points[..k])
-        .chain(std::iter::once(&start));
-    for &p in rotated {
-        if let Some(r) = filter.push(p) {
+        .chain(&indices[..k])
+        .chain(std::iter::once(&start.index));
+    for &index in rotated {
+        if let Some(r) = filter.push(point(index)) {
             counter.push(r, out);
         }
     }
