@@ -16,6 +16,8 @@
 //! either counted as half cycles ([`Residue::Half`]) or closed as a repeating block
 //! ([`Residue::Repeat`]: rotated to start and end at the absolute maximum and counted by §5.4.5,
 //! all cycles full). Range |x_a − x_b| and mean ½(x_a + x_b) are exact, no load classes.
+//! Cycles, with their start and end indices, are bit-identical to the Python `rainflow` 3.3.0
+//! package's `extract_cycles` (reference data in `tests/data/`, plateaus and ties included).
 //!
 //! **Invariant:** with [`Residue::Half`], Σ 2·count·range equals the total variation
 //! Σ|x_{i+1} − x_i| of the signal, and Σ 2·count equals the number of turning points minus one.
