@@ -71,7 +71,7 @@ pub struct SyntheticSpec {
     pub breakage_amplitude: f64,
     /// Decay time of a breakage impulse.
     pub breakage_decay_s: f64,
-    /// White-noise standard deviation as a fraction of the radial force.
+    /// White-noise standard deviation as a fraction of the radial force (scaled by the material present).
     pub white_noise: f64,
     /// Rolling-resistance torque coefficient (torque = coefficient · F_r · radius).
     pub rolling_resistance: f64,
@@ -165,7 +165,7 @@ pub fn synthetic(spec: &SyntheticSpec) -> Record {
             breakage += spec.breakage_amplitude * exp1(&mut rng);
         }
         let noise = spec.white_noise * normal(&mut rng);
-        let radial = spec.radial_force_n * (presence * (1.0 + breakage) + noise).max(0.0);
+        let radial = spec.radial_force_n * (presence * (1.0 + breakage + noise)).max(0.0);
         let axial = spec.axial_ratio * radial;
         let (s, c) = phi.sin_cos();
         let force = [-radial * c, -radial * s, -axial];

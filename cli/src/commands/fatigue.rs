@@ -24,22 +24,22 @@ pub struct CurveArgs {
     #[arg(long, default_value = "160")]
     pub detail: String,
     /// Partial factor for fatigue strength γ_Mf (1.00 / 1.15 / 1.35).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub gamma_mf: f64,
     /// Partial factor for the stress ranges γ_Ff.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub gamma_ff: f64,
     /// Size factor k_s on Δσ_C.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub size_factor: f64,
     /// Residue handling.
     #[arg(long, value_enum, default_value = "half")]
     pub residue: ResidueArg,
     /// Operating time the record is extrapolated to (h); default one year of continuous operation.
-    #[arg(long, default_value_t = 8766.0)]
+    #[arg(long, default_value_t = 8766.0, allow_negative_numbers = true)]
     pub operating_hours: f64,
     /// Histogram bin width (Pa); default about 1/40 of the largest range.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub bin_width_pa: Option<f64>,
 }
 

@@ -18,7 +18,7 @@ pub struct SpectralArgs {
     #[arg(long, value_enum, default_value = "density")]
     pub scaling: ScalingArg,
     /// Frequency to mark and look for (eccentric frequency), Hz.
-    #[arg(long, default_value_t = 290.0 / 60.0)]
+    #[arg(long, default_value_t = 290.0 / 60.0, allow_negative_numbers = true)]
     pub eccentric_hz: f64,
 }
 
