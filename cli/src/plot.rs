@@ -94,6 +94,10 @@ pub struct LinePlot<'a> {
     pub log_y: bool,
     /// Draw the series as steps (staircase) instead of straight segments.
     pub steps: Vec<bool>,
+    /// Lower limit of the y axis (values below are clipped from view).
+    pub y_floor: Option<f64>,
+    /// Put the legend in the lower left corner instead of the upper right.
+    pub legend_lower_left: bool,
 }
 
 fn bounds(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
@@ -111,7 +115,11 @@ fn bounds(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
         }
         (lo, hi)
     } else {
-        let pad = if hi > lo { 0.04 * (hi - lo) } else { lo.abs().max(1.0) * 0.1 };
+        let pad = if hi > lo {
+            0.04 * (hi - lo)
+        } else {
+            lo.abs().max(1.0) * 0.1
+        };
         (lo - pad, hi + pad)
     }
 }
@@ -131,14 +139,28 @@ impl LinePlot<'_> {
         let (mut x0, mut x1) = bounds(xs, self.log_x);
         if !self.log_x {
             // Time and frequency axes start where the data start.
-            let first = self.series.iter().filter_map(|s| s.x.first()).fold(f64::INFINITY, |a, &b| a.min(b));
-            let last = self.series.iter().filter_map(|s| s.x.last()).fold(f64::NEG_INFINITY, |a, &b| a.max(b));
+            let first = self
+                .series
+                .iter()
+                .filter_map(|s| s.x.first())
+                .fold(f64::INFINITY, |a, &b| a.min(b));
+            let last = self
+                .series
+                .iter()
+                .filter_map(|s| s.x.last())
+                .fold(f64::NEG_INFINITY, |a, &b| a.max(b));
             if first.is_finite() && last > first {
                 x0 = first;
                 x1 = last;
             }
         }
-        (( x0, x1), bounds(ys, self.log_y))
+        let (mut y0, y1) = bounds(ys, self.log_y);
+        if let Some(floor) = self.y_floor {
+            if floor < y1 {
+                y0 = y0.max(floor);
+            }
+        }
+        ((x0, x1), (y0, y1))
     }
 
     fn draw_on<DB, X, Y>(&self, root: &DrawingArea<DB, Shift>, x: X, y: Y) -> Result<()>
@@ -158,10 +180,23 @@ impl LinePlot<'_> {
             .y_label_area_size(90)
             .build_cartesian_2d(x, y)
             .map_err(err)?;
+        let log_label = |v: &f64| {
+            let e = v.log10();
+            if (e - e.round()).abs() < 1e-9 && e.abs() >= 3.0 {
+                format!("1e{}", e.round())
+            } else {
+                format!("{v}")
+            }
+        };
+        let plain_label = |v: &f64| format!("{v}");
+        let x_fmt: &dyn Fn(&f64) -> String = if self.log_x { &log_label } else { &plain_label };
+        let y_fmt: &dyn Fn(&f64) -> String = if self.log_y { &log_label } else { &plain_label };
         chart
             .configure_mesh()
             .x_desc(&self.x_label)
             .y_desc(&self.y_label)
+            .x_label_formatter(x_fmt)
+            .y_label_formatter(y_fmt)
             .label_style(("sans-serif", 16))
             .axis_desc_style(("sans-serif", 18))
             .draw()
@@ -175,7 +210,11 @@ impl LinePlot<'_> {
                     && (!self.log_y || v.1 > 0.0)
             };
             let mut points: Vec<(f64, f64)> =
-                s.x.iter().copied().zip(s.y.iter().copied()).filter(ok).collect();
+                s.x.iter()
+                    .copied()
+                    .zip(s.y.iter().copied())
+                    .filter(ok)
+                    .collect();
             if self.steps.get(k).copied().unwrap_or(false) {
                 let mut stepped = Vec::with_capacity(points.len() * 2);
                 for w in points.windows(2) {
@@ -191,13 +230,20 @@ impl LinePlot<'_> {
                 .draw_series(LineSeries::new(points, color.stroke_width(2)))
                 .map_err(err)?
                 .label(&s.name)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
         }
         let (yr, xr) = (chart.y_range(), chart.x_range());
         for (xv, label) in &self.vlines {
             let style = BLACK.mix(0.7).stroke_width(2);
             chart
-                .draw_series(DashedLineSeries::new(vec![(*xv, yr.start), (*xv, yr.end)], 8, 6, style))
+                .draw_series(DashedLineSeries::new(
+                    vec![(*xv, yr.start), (*xv, yr.end)],
+                    8,
+                    6,
+                    style,
+                ))
                 .map_err(err)?
                 .label(label)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
@@ -206,7 +252,12 @@ impl LinePlot<'_> {
             let color = PALETTE[(k + 3) % PALETTE.len()];
             let style = color.mix(0.9).stroke_width(1);
             chart
-                .draw_series(DashedLineSeries::new(vec![(xr.start, *yv), (xr.end, *yv)], 6, 4, style))
+                .draw_series(DashedLineSeries::new(
+                    vec![(xr.start, *yv), (xr.end, *yv)],
+                    6,
+                    4,
+                    style,
+                ))
                 .map_err(err)?
                 .label(label)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
@@ -216,7 +267,11 @@ impl LinePlot<'_> {
             .label_font(("sans-serif", 16))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperRight)
+            .position(if self.legend_lower_left {
+                SeriesLabelPosition::LowerLeft
+            } else {
+                SeriesLabelPosition::UpperRight
+            })
             .draw()
             .map_err(err)?;
         Ok(())
@@ -268,7 +323,11 @@ pub fn viridis(t: f64) -> RGBColor {
         (94.0, 201.0, 98.0),
         (253.0, 231.0, 37.0),
     ];
-    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let pos = t * (STOPS.len() - 1) as f64;
     let i = (pos.floor() as usize).min(STOPS.len() - 2);
     let f = pos - i as f64;
@@ -338,7 +397,10 @@ impl Plot for HeatMap<'_> {
                 let v = line[c..end].iter().copied().fold(0.0_f64, f64::max);
                 let ta = self.time_s[c] - dt / 2.0;
                 let tb = self.time_s[end - 1] + dt / 2.0;
-                cells.push(Rectangle::new([(ta, fa), (tb, fb)], viridis(v / vmax).filled()));
+                cells.push(Rectangle::new(
+                    [(ta, fa), (tb, fb)],
+                    viridis(v / vmax).filled(),
+                ));
                 c = end;
             }
         }
@@ -354,15 +416,24 @@ impl Plot for HeatMap<'_> {
                 .draw_series(LineSeries::new(pts, WHITE.stroke_width(2)))
                 .map_err(err)?
                 .label("cone of influence")
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2))
+                });
         }
         if let Some((f, label)) = &self.mark_hz {
             let style = WHITE.mix(0.9).stroke_width(2);
             chart
-                .draw_series(DashedLineSeries::new(vec![(t0, *f), (t1, *f)], 10, 6, style))
+                .draw_series(DashedLineSeries::new(
+                    vec![(t0, *f), (t1, *f)],
+                    10,
+                    6,
+                    style,
+                ))
                 .map_err(err)?
                 .label(label)
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2))
+                });
         }
         chart
             .configure_series_labels()
@@ -391,7 +462,10 @@ impl Plot for HeatMap<'_> {
         cb.draw_series((0..n).map(|i| {
             let a = vmax * i as f64 / n as f64;
             let b = vmax * (i + 1) as f64 / n as f64;
-            Rectangle::new([(0.0, a), (1.0, b)], viridis((i as f64 + 0.5) / n as f64).filled())
+            Rectangle::new(
+                [(0.0, a), (1.0, b)],
+                viridis((i as f64 + 0.5) / n as f64).filled(),
+            )
         }))
         .map_err(err)?;
         Ok(())
@@ -412,7 +486,11 @@ mod tests {
             title: "sine".into(),
             x_label: "time (s)".into(),
             y_label: "value".into(),
-            series: vec![Series { name: "sin".into(), x: &x, y: &y }],
+            series: vec![Series {
+                name: "sin".into(),
+                x: &x,
+                y: &y,
+            }],
             vlines: vec![(4.83, "4.83 Hz".into())],
             ..Default::default()
         };
