@@ -366,7 +366,7 @@ pub fn assess_signal(
 
 /// A round bin width near `max / 40`.
 pub fn nice_width(max: f64) -> f64 {
-    if !(max > 0.0) {
+    if max.is_nan() || max <= 0.0 {
         return 1.0;
     }
     let raw = max / 40.0;

@@ -155,10 +155,10 @@ impl LinePlot<'_> {
             }
         }
         let (mut y0, y1) = bounds(ys, self.log_y);
-        if let Some(floor) = self.y_floor {
-            if floor < y1 {
-                y0 = y0.max(floor);
-            }
+        if let Some(floor) = self.y_floor
+            && floor < y1
+        {
+            y0 = y0.max(floor);
         }
         ((x0, x1), (y0, y1))
     }

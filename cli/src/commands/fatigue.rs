@@ -61,10 +61,10 @@ impl CurveArgs {
                 self.operating_hours
             );
         }
-        if let Some(w) = self.bin_width_pa {
-            if !(w.is_finite() && w > 0.0) {
-                bail!("--bin-width-pa: expected a positive width in Pa, got {w}");
-            }
+        if let Some(w) = self.bin_width_pa
+            && !(w.is_finite() && w > 0.0)
+        {
+            bail!("--bin-width-pa: expected a positive width in Pa, got {w}");
         }
         Ok(FatigueOptions {
             curve,
@@ -122,10 +122,10 @@ pub fn run(args: &FatigueArgs) -> Result<()> {
             );
         }
     }
-    if let Some(name) = &args.column {
-        if !signals.iter().any(|(n, _)| n == name) {
-            signals.push((name.clone(), table.column(name)?));
-        }
+    if let Some(name) = &args.column
+        && !signals.iter().any(|(n, _)| n == name)
+    {
+        signals.push((name.clone(), table.column(name)?));
     }
     let result = pipeline::fatigue_stage(&signals, record_seconds, &opts)
         .map_err(|e| anyhow::anyhow!("{}: {e:#}", args.stress.display()))?;
