@@ -1,0 +1,87 @@
+//! krossa-contact: contact detection and contact force laws for dilated convex polyhedra.
+//!
+//! A body is a convex core (a tetrahedral element or a rigid rock hull of up to ~64 faces)
+//! dilated by a sphere of radius r: the body is core ⊕ sphere(r). Two bodies touch where
+//! the distance d between their cores is below r_a + r_b; the overlap is
+//! δ = r_a + r_b − d, the normal runs along the closest points from a to b, and the contact
+//! point lies halfway between the dilated surfaces.
+//!
+//! This crate owns
+//! - [`ConvexShape`]: a core in its body frame (coplanar input triangles merged into true
+//!   polygonal faces);
+//! - the narrow phase [`body_contacts`] by closest features: one contact per vertex within
+//!   range (exact closest point on the other core) and one per edge pair with interior
+//!   closest points inside both edges' normal cones, so face-to-face contact has several
+//!   contact points and no feature pair is counted twice;
+//! - walls: [`WallMesh`] triangle meshes and [`wall_contacts`];
+//! - the broad phase ([`sphere_pairs`], [`triangle_pairs`]): a cell grid over bounding
+//!   spheres with a Verlet skin;
+//! - the contact history store [`PairHistory`], keyed by (pair, feature pair), carried
+//!   over every rebuild;
+//! - the force laws ([`ContactLaw`]): Hertz normal force
+//!   F_n = 4/3 E* √R* δ^{3/2} with R* = r (vertex contacts) or (r_a + r_b)/4 (edge-edge,
+//!   r_d/2 for equal radii), viscous damping c = 2ζ√(m* k) with ζ calibrated so that a
+//!   Hertz impact rebounds with the set restitution (shared over the feature contacts of
+//!   a pair), a tangential history spring k_t = κ k_n projected onto the tangent plane each
+//!   step and capped by μ_s F_n, net tension clipped to zero.
+//!
+//! **Invariant:** every law is a plain function of scalars and 3-vectors (no allocation,
+//! no branches on data layout), so its WGSL twin mirrors it line by line.
+//!
+//! **Invariant:** contacts of a pair come out sorted by feature key, and pair lists sorted
+//! by pair, so every result is independent of thread count.
+//!
+//! **Invariant:** one contact per feature pair: a vertex contact is keyed by the vertex
+//! (its closest feature on the other body may change without losing the history), an
+//! edge-edge contact by the two edges.
+
+mod broad;
+mod history;
+mod law;
+mod narrow;
+mod pair;
+mod shape;
+mod wall;
+
+pub use broad::{max_displacement, sphere_pairs, triangle_pairs};
+pub use history::{HistoryEntry, PairHistory, lookup};
+pub use law::{
+    ContactKinematics, ContactLaw, ContactParams, Material, damping_coefficient,
+    damping_ratio_for_restitution, hertz_normal, normal_force, restitution_of_damping_ratio,
+    tangential_force,
+};
+pub use narrow::{
+    FeatureContact, KIND_EDGE_EDGE, KIND_VERTEX_A, KIND_VERTEX_B, NarrowScratch, Pose,
+    body_contacts, core_distance, feature_key,
+};
+pub use pair::{PairForce, RigidMotion, resolve_pair};
+pub use shape::{Closest, ConvexShape, Edge, Face, Feature, SidePlane};
+pub use wall::{
+    PosedWall, TriangleFeature, WallContact, WallEdge, WallMesh, WallScratch, closest_on_triangle,
+    triangle_distance, wall_contacts,
+};
+
+/// Errors of the contact crate.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum ContactError {
+    /// The vertices and faces do not describe a closed convex core.
+    #[error("invalid convex shape: {reason}")]
+    InvalidShape {
+        /// What is wrong.
+        reason: String,
+    },
+    /// The wall triangles are malformed.
+    #[error("invalid wall mesh: {reason}")]
+    InvalidWall {
+        /// What is wrong.
+        reason: String,
+    },
+    /// A law parameter is out of range.
+    #[error("invalid contact parameter `{name}`: {reason}")]
+    InvalidParameter {
+        /// Parameter name.
+        name: &'static str,
+        /// What is wrong.
+        reason: String,
+    },
+}

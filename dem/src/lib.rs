@@ -1,0 +1,1 @@
+//! krossa-dem (in progress).
