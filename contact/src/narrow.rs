@@ -18,7 +18,7 @@ use glam::{DMat3, DQuat, DVec3};
 use crate::shape::{ConvexShape, Feature};
 
 /// Position and orientation of a body (body frame → world: x = position + rotation · x_b).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Pose {
     /// World position of the body-frame origin (the centre of mass).
     pub position: DVec3,

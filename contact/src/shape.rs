@@ -2,11 +2,12 @@
 //! triangles merged), unique edges with the data the closest-feature search needs.
 
 use glam::DVec3;
+use serde::{Deserialize, Serialize};
 
 use crate::ContactError;
 
 /// The plane of one face: `normal · p = offset` with the normal pointing out of the core.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Face {
     /// Outward unit normal (body frame).
     pub normal: DVec3,
@@ -20,7 +21,7 @@ pub struct Face {
 
 /// An in-plane side of a face polygon: a point of the face plane is inside the polygon
 /// iff `normal · p >= offset` for all its sides.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SidePlane {
     /// Inward unit normal of the side, lying in the face plane.
     pub normal: DVec3,
@@ -29,7 +30,7 @@ pub struct SidePlane {
 }
 
 /// An edge of the core with the two faces that meet at it.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Edge {
     /// End vertices.
     pub v: [u32; 2],
@@ -42,7 +43,7 @@ pub struct Edge {
 }
 
 /// The convex core of a dilated body in its body frame (origin at the centre of mass).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ConvexShape {
     vertices: Vec<DVec3>,
     faces: Vec<Face>,

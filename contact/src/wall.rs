@@ -18,7 +18,7 @@ use crate::narrow::{
 use crate::shape::ConvexShape;
 
 /// An edge of a wall mesh.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WallEdge {
     /// End vertices.
     pub v: [u32; 2],
@@ -29,7 +29,7 @@ pub struct WallEdge {
 }
 
 /// A triangle mesh in its wall frame.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WallMesh {
     vertices: Vec<DVec3>,
     triangles: Vec<[u32; 3]>,

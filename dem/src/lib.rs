@@ -1,1 +1,119 @@
-//! krossa-dem (in progress).
+//! krossa-dem: the DEM engine for dilated polyhedra — world state, integrator, kinematic
+//! walls, the CPU backend, VTK/CSV output and checkpoints.
+//!
+//! Each element and each rigid rock is a rigid body (centre of mass x, velocity v,
+//! orientation q, body-frame angular momentum L_b, principal inertia I) whose core is a
+//! [`krossa_contact::ConvexShape`] dilated by r. One step (velocity Verlet):
+//!
+//! 1. half kick v += (F/m + g) dt/2, L_b += Rᵀ τ dt/2;
+//! 2. drift x += v dt and the free rotation by the symplectic splitting x·y·z·y·x of
+//!    Dullweber-Leimkuhler-McLachlan (world angular momentum conserved exactly);
+//! 3. walls move to t + dt; NaN guard; bodies outside the domain are deactivated and
+//!    counted; the broad phase is rebuilt when any body plus any wall vertex moved more
+//!    than half the Verlet skin;
+//! 4. contact forces from `krossa-contact` (parallel over fixed chunks of pairs);
+//! 5. half kick with the new forces.
+//!
+//! Stable step: dt_c = 0.17 √(m_min/k_max) ([`World::stable_time_step`]); a larger
+//! dt is reported by [`World::time_step_warning`], above 2 dt_c the world refuses to run
+//! unless [`DemConfig::allow_unstable_time_step`].
+//!
+//! **Invariant:** the CPU backend's results are bit-identical for any thread count: work
+//! is cut into fixed chunks and reduced sequentially in pair order.
+//!
+//! **Invariant:** a checkpoint holds the whole dynamic state (including contact histories,
+//! the pair lists and their Verlet reference, and the sample sums), so restore → continue
+//! is bit-identical to the uninterrupted run.
+//!
+//! **Invariant:** `dem` schedules the contact laws; it never re-implements them.
+//!
+//! **Invariant:** no silent NaN run: non-finite state is an error, bodies leaving the
+//! domain and interpenetrating cores are counted in [`Events`].
+
+mod backend;
+mod body;
+mod integrate;
+mod output;
+mod scenario;
+mod wall;
+mod world;
+
+pub use backend::{Backend, CpuBackend};
+pub use body::BodyInit;
+pub use integrate::{angular_velocity, free_rotation, kick, rotational_energy};
+pub use output::{WallSeries, bodies_vtu, pvd_collection, wall_vtu, write_atomic};
+pub use scenario::{
+    FeedSpec, OutputSpec, Scenario, ShapeKind, WallSpec, build_world, feed_bodies, rock_body,
+};
+pub use wall::{Wall, WallMotion, WallPlacement};
+pub use world::{Bodies, DemConfig, Events, World, WorldState, WallLoad};
+
+/// Errors of the DEM engine.
+#[derive(Debug, thiserror::Error)]
+pub enum DemError {
+    /// A contact-layer error (shape, wall mesh, law parameter).
+    #[error(transparent)]
+    Contact(#[from] krossa_contact::ContactError),
+    /// A geometry-layer error (mass properties, dilation).
+    #[error(transparent)]
+    Geometry(#[from] krossa_geometry::GeometryError),
+    /// A body's initial data are invalid.
+    #[error("body {body}: {reason}")]
+    InvalidBody {
+        /// Index the body would have had.
+        body: usize,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A setting is invalid.
+    #[error("invalid configuration: {0}")]
+    InvalidConfig(String),
+    /// The time step exceeds twice the stable estimate.
+    #[error(
+        "time step {time_step_s:e} s exceeds twice the stable estimate {stable_s:e} s \
+         (set allow_unstable_time_step to run anyway)"
+    )]
+    TimeStepTooLarge {
+        /// The requested step (s).
+        time_step_s: f64,
+        /// The stable estimate dt_c (s).
+        stable_s: f64,
+    },
+    /// Bodies overlap beyond the tolerance when added.
+    #[error(
+        "body {a} overlaps {} by {overlap_m:e} m (tolerance {tolerance_m:e} m)",
+        b.map_or("a wall".to_string(), |b| format!("body {b}"))
+    )]
+    InitialOverlap {
+        /// First body.
+        a: usize,
+        /// Second body (`None`: a wall).
+        b: Option<usize>,
+        /// The overlap (m).
+        overlap_m: f64,
+        /// The tolerance (m).
+        tolerance_m: f64,
+    },
+    /// A body's state became non-finite (NaN or infinite).
+    #[error("body {body} has a non-finite state at step {step}")]
+    NonFinite {
+        /// The body.
+        body: usize,
+        /// The step at which it was found.
+        step: u64,
+    },
+    /// A checkpoint could not be written or read.
+    #[error("checkpoint: {0}")]
+    Checkpoint(String),
+    /// A scenario file is invalid.
+    #[error("scenario: {0}")]
+    Scenario(String),
+    /// An output file could not be written.
+    #[error("writing {path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+}

@@ -1,0 +1,1020 @@
+//! The world: configuration, structure-of-arrays body state, walls, contact stores, and
+//! the step of the CPU reference backend.
+
+use glam::{DQuat, DVec3};
+use krossa_contact::{
+    ContactLaw, ContactParams, ConvexShape, FeatureContact, HistoryEntry, Material,
+    NarrowScratch, PairForce, PairHistory, Pose, PosedWall, RigidMotion, WallContact,
+    WallScratch, body_contacts, max_displacement, resolve_pair, sphere_pairs, triangle_pairs,
+    wall_contacts,
+};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::DemError;
+use crate::body::BodyInit;
+use crate::integrate::{angular_velocity, free_rotation, kick, rotational_energy};
+use crate::wall::Wall;
+
+/// Simulation settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DemConfig {
+    /// Time step (s).
+    pub time_step_s: f64,
+    /// Gravity (m/s²).
+    pub gravity_m_s2: DVec3,
+    /// Material of the bodies.
+    pub body_material: Material,
+    /// Material of the walls.
+    pub wall_material: Material,
+    /// Restitution and friction between bodies.
+    pub body_contact: ContactParams,
+    /// Restitution and friction between bodies and walls.
+    pub wall_contact: ContactParams,
+    /// Verlet skin (m); default: the largest dilation radius (at least 1% of the largest
+    /// bounding radius).
+    pub skin_m: Option<f64>,
+    /// Lower corner of the domain (m); a body whose centre leaves it is deactivated and
+    /// counted.
+    pub domain_min_m: DVec3,
+    /// Upper corner of the domain (m).
+    pub domain_max_m: DVec3,
+    /// Largest overlap allowed between bodies when they are added (m); default a quarter
+    /// of the smallest dilation radius.
+    pub max_initial_overlap_m: Option<f64>,
+    /// Impact speed used in the stable time-step estimate (m/s).
+    pub characteristic_speed_m_s: f64,
+    /// Run even when the time step exceeds twice the stable estimate.
+    pub allow_unstable_time_step: bool,
+}
+
+impl Default for DemConfig {
+    fn default() -> Self {
+        Self {
+            time_step_s: 5e-7,
+            gravity_m_s2: DVec3::new(0.0, 0.0, -9.81),
+            body_material: Material::default(),
+            wall_material: Material {
+                young_modulus_pa: 210e9,
+                poisson_ratio: 0.3,
+            },
+            body_contact: ContactParams::default(),
+            wall_contact: ContactParams::default(),
+            skin_m: None,
+            domain_min_m: DVec3::splat(-1e3),
+            domain_max_m: DVec3::splat(1e3),
+            max_initial_overlap_m: None,
+            characteristic_speed_m_s: 5.0,
+            allow_unstable_time_step: false,
+        }
+    }
+}
+
+/// Structure-of-arrays state of all bodies (elements and rigid rocks alike).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Bodies {
+    /// Cores (body frame); `shape[i]` indexes this list.
+    pub shapes: Vec<ConvexShape>,
+    /// Core of each body.
+    pub shape: Vec<u32>,
+    /// Centre of mass (m).
+    pub position: Vec<DVec3>,
+    /// Velocity (m/s).
+    pub velocity: Vec<DVec3>,
+    /// Body → world rotation.
+    pub rotation: Vec<DQuat>,
+    /// Angular momentum in the body frame (kg m²/s).
+    pub angular_momentum_body: Vec<DVec3>,
+    /// Mass (kg).
+    pub mass_kg: Vec<f64>,
+    /// Principal inertia (kg m²).
+    pub inertia_kg_m2: Vec<DVec3>,
+    /// Dilation radius (m).
+    pub dilation_m: Vec<f64>,
+    /// Largest core vertex distance from the centre of mass (m).
+    pub core_radius_m: Vec<f64>,
+    /// Whether the body takes part (false after it left the domain).
+    pub active: Vec<bool>,
+    /// Contact force of the last force evaluation (N).
+    pub force: Vec<DVec3>,
+    /// Contact moment about the centre of mass of the last force evaluation (N m).
+    pub torque: Vec<DVec3>,
+}
+
+impl Bodies {
+    /// Number of bodies.
+    pub fn len(&self) -> usize {
+        self.position.len()
+    }
+    /// Whether there are no bodies.
+    pub fn is_empty(&self) -> bool {
+        self.position.is_empty()
+    }
+}
+
+/// Force and moment on a wall.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct WallLoad {
+    /// Force exerted by the bodies on the wall (N).
+    pub force_n: DVec3,
+    /// Moment about the wall's (moving) reference point (N m).
+    pub moment_nm: DVec3,
+}
+
+/// Counted, reported events (never silent).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Events {
+    /// Bodies deactivated because their centre left the domain.
+    pub left_domain: u64,
+    /// Feature contacts whose cores interpenetrated (overlap beyond r_a + r_b), summed over steps.
+    pub core_penetrations: u64,
+    /// Broad-phase rebuilds.
+    pub rebuilds: u64,
+}
+
+/// The dynamic, checkpointed part of the world.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct WorldState {
+    /// Simulated time (s).
+    pub time_s: f64,
+    /// Steps taken.
+    pub step: u64,
+    /// The bodies.
+    pub bodies: Bodies,
+    /// Body-body candidate pairs with contact histories.
+    pub pairs: PairHistory<[u32; 2]>,
+    /// (body, wall) candidate pairs with contact histories.
+    pub wall_pairs: PairHistory<[u32; 2]>,
+    /// Candidate triangles of each wall pair, `[start, len]` into `wall_pair_triangles`.
+    pub wall_pair_triangle_ranges: Vec<[u32; 2]>,
+    /// Candidate triangles, wall pair by wall pair.
+    pub wall_pair_triangles: Vec<u32>,
+    /// Body positions at the last rebuild.
+    pub verlet_reference: Vec<DVec3>,
+    /// Wall vertex positions at the last rebuild.
+    pub wall_reference: Vec<Vec<DVec3>>,
+    /// Force a rebuild at the next step.
+    pub rebuild_pending: bool,
+    /// Excluded pairs (e.g. bonded elements), sorted.
+    pub excluded: Vec<[u32; 2]>,
+    /// Wall loads of the last force evaluation.
+    pub wall_loads: Vec<WallLoad>,
+    /// Sums of wall loads since the last sample, and the number of steps summed.
+    pub wall_sample_sum: Vec<WallLoad>,
+    /// Steps in `wall_sample_sum`.
+    pub wall_sample_steps: u64,
+    /// Per wall, per triangle, the summed force since the last frame (N).
+    pub triangle_force_sum: Vec<Vec<DVec3>>,
+    /// Steps in `triangle_force_sum`.
+    pub triangle_steps: u64,
+    /// Counted events.
+    pub events: Events,
+}
+
+/// A DEM world: settings, walls and state.
+#[derive(Clone, Debug)]
+pub struct World {
+    config: DemConfig,
+    walls: Vec<Wall>,
+    state: WorldState,
+    body_law: ContactLaw,
+    wall_law: ContactLaw,
+    posed: Vec<PosedWall>,
+    omega: Vec<DVec3>,
+    skin_m: f64,
+    time_step_warning: Option<(f64, f64)>,
+}
+
+/// Pairs per parallel task: fixed, so results never depend on the thread count.
+const CHUNK: usize = 128;
+
+#[derive(Default)]
+struct ChunkOut {
+    forces: Vec<PairForce>,
+    lens: Vec<u32>,
+    history: Vec<HistoryEntry>,
+    penetrations: u64,
+    triangle_forces: Vec<(u32, DVec3)>,
+}
+
+impl World {
+    /// Builds a world, checks the time step and the initial overlaps, and evaluates the
+    /// first forces.
+    ///
+    /// # Errors
+    /// Invalid parameters or shapes, a time step above twice the stable one (unless
+    /// allowed), or bodies overlapping beyond the tolerance.
+    pub fn new(config: DemConfig, walls: Vec<Wall>, bodies: Vec<BodyInit>) -> Result<Self, DemError> {
+        let body_law = ContactLaw::new(config.body_material, config.body_material, config.body_contact)?;
+        let wall_law = ContactLaw::new(config.body_material, config.wall_material, config.wall_contact)?;
+        if !(config.time_step_s > 0.0 && config.time_step_s.is_finite()) {
+            return Err(DemError::InvalidConfig(format!(
+                "time_step_s must be positive, got {}",
+                config.time_step_s
+            )));
+        }
+        for w in &walls {
+            if !(w.dilation_radius_m >= 0.0) {
+                return Err(DemError::InvalidConfig(format!(
+                    "wall `{}`: dilation radius must be ≥ 0",
+                    w.name
+                )));
+            }
+        }
+        let nw = walls.len();
+        let mut world = Self {
+            state: WorldState {
+                wall_loads: vec![WallLoad::default(); nw],
+                wall_sample_sum: vec![WallLoad::default(); nw],
+                triangle_force_sum: walls
+                    .iter()
+                    .map(|w| vec![DVec3::ZERO; w.mesh.triangles().len()])
+                    .collect(),
+                ..Default::default()
+            },
+            config,
+            walls,
+            body_law,
+            wall_law,
+            posed: vec![PosedWall::default(); nw],
+            omega: Vec::new(),
+            skin_m: 0.0,
+            time_step_warning: None,
+        };
+        world.pose_walls();
+        world.add_bodies(bodies)?;
+        Ok(world)
+    }
+
+    /// Adds bodies (e.g. a feed batch). The new bodies must not overlap any body beyond the
+    /// tolerance; the time-step guard is re-evaluated.
+    ///
+    /// # Errors
+    /// As [`World::new`].
+    pub fn add_bodies(&mut self, bodies: Vec<BodyInit>) -> Result<std::ops::Range<usize>, DemError> {
+        let first = self.state.bodies.len();
+        for (k, init) in bodies.into_iter().enumerate() {
+            self.push_body(init).map_err(|e| match e {
+                DemError::Contact(c) => DemError::InvalidBody {
+                    body: first + k,
+                    reason: c.to_string(),
+                },
+                other => other,
+            })?;
+        }
+        let range = first..self.state.bodies.len();
+        self.update_skin();
+        self.check_time_step()?;
+        self.omega = self.compute_omega();
+        self.rebuild();
+        self.check_overlaps(first)?;
+        self.compute_forces(None);
+        Ok(range)
+    }
+
+    fn push_body(&mut self, init: BodyInit) -> Result<(), DemError> {
+        let i = self.state.bodies.len();
+        let bad = |reason: String| DemError::InvalidBody { body: i, reason };
+        if !(init.mass_kg > 0.0 && init.mass_kg.is_finite()) {
+            return Err(bad(format!("mass must be positive, got {}", init.mass_kg)));
+        }
+        if !init.principal_inertia_kg_m2.is_finite() || init.principal_inertia_kg_m2.min_element() <= 0.0 {
+            return Err(bad("principal inertia must be positive".into()));
+        }
+        if !(init.dilation_radius_m > 0.0 && init.dilation_radius_m.is_finite()) {
+            return Err(bad("dilation radius must be positive".into()));
+        }
+        if !(init.center_of_mass_m.is_finite()
+            && init.velocity_m_s.is_finite()
+            && init.angular_velocity_rad_s.is_finite()
+            && init.principal_axes.is_finite())
+        {
+            return Err(bad("non-finite initial state".into()));
+        }
+        let shape = init.body_shape()?;
+        let q = init.principal_axes.normalize();
+        let b = &mut self.state.bodies;
+        b.core_radius_m.push(shape.bounding_radius());
+        b.shape.push(b.shapes.len() as u32);
+        b.shapes.push(shape);
+        b.position.push(init.center_of_mass_m);
+        b.velocity.push(init.velocity_m_s);
+        b.rotation.push(q);
+        b.angular_momentum_body
+            .push(init.principal_inertia_kg_m2 * (q.conjugate() * init.angular_velocity_rad_s));
+        b.mass_kg.push(init.mass_kg);
+        b.inertia_kg_m2.push(init.principal_inertia_kg_m2);
+        b.dilation_m.push(init.dilation_radius_m);
+        b.active.push(true);
+        b.force.push(DVec3::ZERO);
+        b.torque.push(DVec3::ZERO);
+        self.state.verlet_reference.push(init.center_of_mass_m);
+        self.state.rebuild_pending = true;
+        Ok(())
+    }
+
+    fn update_skin(&mut self) {
+        let b = &self.state.bodies;
+        let r = b.dilation_m.iter().copied().fold(0.0, f64::max);
+        let br = b.core_radius_m.iter().copied().fold(0.0, f64::max);
+        self.skin_m = self.config.skin_m.unwrap_or(r.max(0.01 * br));
+    }
+
+    /// The stable time step dt_c = 0.17 √(m_min / k_max): m_min is the smallest of each
+    /// body's mass and rotational mass I_min / ρ² (ρ its bounding radius); k_max the Hertz
+    /// stiffness of a vertex contact (R* = largest dilation radius) at the overlap of an
+    /// undamped impact at the characteristic speed between the heaviest bodies (or the
+    /// heaviest body and a wall). `None` without bodies.
+    pub fn stable_time_step(&self) -> Option<f64> {
+        let b = &self.state.bodies;
+        let mut m_min = f64::INFINITY;
+        let mut m_max: f64 = 0.0;
+        let mut r_max: f64 = 0.0;
+        for i in 0..b.len() {
+            let rho = b.core_radius_m[i] + b.dilation_m[i];
+            let rot = b.inertia_kg_m2[i].min_element() / (rho * rho);
+            m_min = m_min.min(b.mass_kg[i]).min(rot);
+            m_max = m_max.max(b.mass_kg[i]);
+            r_max = r_max.max(b.dilation_m[i]);
+        }
+        if !m_min.is_finite() {
+            return None;
+        }
+        let v = self.config.characteristic_speed_m_s;
+        let k = |law: &ContactLaw, m_eff: f64| {
+            law.normal_stiffness(law.impact_overlap(m_eff, v, r_max), r_max)
+        };
+        let k_max = k(&self.body_law, 0.5 * m_max).max(k(&self.wall_law, m_max));
+        Some(0.17 * (m_min / k_max).sqrt())
+    }
+
+    fn check_time_step(&mut self) -> Result<(), DemError> {
+        self.time_step_warning = None;
+        let Some(dt_c) = self.stable_time_step() else {
+            return Ok(());
+        };
+        let dt = self.config.time_step_s;
+        if dt > 2.0 * dt_c && !self.config.allow_unstable_time_step {
+            return Err(DemError::TimeStepTooLarge {
+                time_step_s: dt,
+                stable_s: dt_c,
+            });
+        }
+        if dt > dt_c {
+            self.time_step_warning = Some((dt, dt_c));
+        }
+        Ok(())
+    }
+
+    /// `Some((dt, dt_c))` when the time step exceeds the stable estimate (a warning to
+    /// report; above 2 dt_c the world refuses to run unless allowed).
+    pub fn time_step_warning(&self) -> Option<(f64, f64)> {
+        self.time_step_warning
+    }
+
+    fn tolerance(&self) -> f64 {
+        self.config.max_initial_overlap_m.unwrap_or(
+            0.25 * self
+                .state
+                .bodies
+                .dilation_m
+                .iter()
+                .copied()
+                .fold(f64::INFINITY, f64::min),
+        )
+    }
+
+    fn check_overlaps(&self, first_new: usize) -> Result<(), DemError> {
+        let tol = self.tolerance();
+        let b = &self.state.bodies;
+        let mut scratch = NarrowScratch::default();
+        let mut buf: Vec<FeatureContact> = Vec::new();
+        for &[i, j] in &self.state.pairs.pairs {
+            let (i, j) = (i as usize, j as usize);
+            if j < first_new {
+                continue;
+            }
+            buf.clear();
+            self.pair_contacts(i, j, &mut scratch, &mut buf);
+            if let Some(c) = buf.iter().max_by(|x, y| x.overlap.total_cmp(&y.overlap))
+                && c.overlap > tol
+            {
+                return Err(DemError::InitialOverlap {
+                    a: i,
+                    b: Some(j),
+                    overlap_m: c.overlap,
+                    tolerance_m: tol,
+                });
+            }
+        }
+        let mut ws = WallScratch::default();
+        let mut wbuf: Vec<WallContact> = Vec::new();
+        for (p, &[i, w]) in self.state.wall_pairs.pairs.iter().enumerate() {
+            if (i as usize) < first_new {
+                continue;
+            }
+            wbuf.clear();
+            self.wall_pair_contacts(p, i as usize, w as usize, &mut ws, &mut wbuf);
+            if let Some(c) = wbuf.iter().map(|c| c.contact.overlap).reduce(f64::max)
+                && c > tol
+            {
+                return Err(DemError::InitialOverlap {
+                    a: i as usize,
+                    b: None,
+                    overlap_m: c,
+                    tolerance_m: tol,
+                });
+            }
+        }
+        let _ = b;
+        Ok(())
+    }
+
+    fn pose(&self, i: usize) -> Pose {
+        Pose {
+            position: self.state.bodies.position[i],
+            rotation: self.state.bodies.rotation[i],
+        }
+    }
+
+    fn pair_contacts(&self, i: usize, j: usize, scratch: &mut NarrowScratch, out: &mut Vec<FeatureContact>) {
+        let b = &self.state.bodies;
+        let reach = b.core_radius_m[i] + b.dilation_m[i] + b.core_radius_m[j] + b.dilation_m[j];
+        if (b.position[j] - b.position[i]).length_squared() >= reach * reach {
+            return;
+        }
+        body_contacts(
+            &b.shapes[b.shape[i] as usize],
+            &self.pose(i),
+            b.dilation_m[i],
+            &b.shapes[b.shape[j] as usize],
+            &self.pose(j),
+            b.dilation_m[j],
+            scratch,
+            out,
+        );
+    }
+
+    fn wall_pair_contacts(
+        &self,
+        p: usize,
+        i: usize,
+        w: usize,
+        scratch: &mut WallScratch,
+        out: &mut Vec<WallContact>,
+    ) {
+        let b = &self.state.bodies;
+        let [s, l] = self.state.wall_pair_triangle_ranges[p];
+        let tris = &self.state.wall_pair_triangles[s as usize..(s + l) as usize];
+        wall_contacts(
+            &b.shapes[b.shape[i] as usize],
+            &self.pose(i),
+            b.dilation_m[i],
+            &self.walls[w].mesh,
+            &self.posed[w],
+            self.walls[w].dilation_radius_m,
+            tris,
+            scratch,
+            out,
+        );
+    }
+
+    fn pose_walls(&mut self) {
+        let t = self.state.time_s;
+        for (w, wall) in self.walls.iter().enumerate() {
+            let pl = wall.placement(t);
+            wall.mesh.pose_into(pl.rotation, pl.translation, &mut self.posed[w]);
+        }
+    }
+
+    fn compute_omega(&self) -> Vec<DVec3> {
+        let b = &self.state.bodies;
+        (0..b.len())
+            .map(|i| angular_velocity(b.rotation[i], b.angular_momentum_body[i], b.inertia_kg_m2[i]))
+            .collect()
+    }
+
+    fn rebuild(&mut self) {
+        let b = &self.state.bodies;
+        let radii: Vec<f64> = (0..b.len()).map(|i| b.core_radius_m[i] + b.dilation_m[i]).collect();
+        let mut pairs = Vec::new();
+        sphere_pairs(&b.position, &radii, &b.active, self.skin_m, &mut pairs);
+        if !self.state.excluded.is_empty() {
+            pairs.retain(|p| self.state.excluded.binary_search(p).is_err());
+        }
+        self.state.pairs.rebuild(pairs);
+        let mut triples: Vec<(u32, u32, u32)> = Vec::new();
+        let mut tmp = Vec::new();
+        for (w, wall) in self.walls.iter().enumerate() {
+            tmp.clear();
+            triangle_pairs(
+                &b.position,
+                &radii,
+                &b.active,
+                &wall.mesh,
+                &self.posed[w],
+                self.skin_m + wall.dilation_radius_m,
+                &mut tmp,
+            );
+            triples.extend(tmp.iter().map(|&[i, t]| (i, w as u32, t)));
+        }
+        triples.sort_unstable();
+        let mut wall_pairs: Vec<[u32; 2]> = Vec::new();
+        let mut ranges: Vec<[u32; 2]> = Vec::new();
+        let mut tris: Vec<u32> = Vec::with_capacity(triples.len());
+        for &(i, w, t) in &triples {
+            if wall_pairs.last() != Some(&[i, w]) {
+                wall_pairs.push([i, w]);
+                ranges.push([tris.len() as u32, 0]);
+            }
+            tris.push(t);
+            if let Some(r) = ranges.last_mut() {
+                r[1] += 1;
+            }
+        }
+        self.state.wall_pairs.rebuild(wall_pairs);
+        self.state.wall_pair_triangle_ranges = ranges;
+        self.state.wall_pair_triangles = tris;
+        self.state.verlet_reference = b.position.clone();
+        self.state.wall_reference = self.posed.iter().map(|p| p.vertices.clone()).collect();
+        self.state.rebuild_pending = false;
+        self.state.events.rebuilds += 1;
+    }
+
+    fn motion(&self, i: usize) -> RigidMotion {
+        RigidMotion {
+            position: self.state.bodies.position[i],
+            velocity: self.state.bodies.velocity[i],
+            angular_velocity: self.omega[i],
+        }
+    }
+
+    /// Evaluates all contact forces at the current state (parallel over fixed chunks of
+    /// pairs, reduced in pair order: bit-identical for any thread count).
+    fn compute_forces(&mut self, pool: Option<&rayon::ThreadPool>) {
+        let dt = self.config.time_step_s;
+        let n_pairs = self.state.pairs.pairs.len();
+        let body_chunk = |c: usize, scratch: &mut (NarrowScratch, Vec<FeatureContact>)| {
+            let b = &self.state.bodies;
+            let mut out = ChunkOut::default();
+            for p in c * CHUNK..((c + 1) * CHUNK).min(n_pairs) {
+                let [i, j] = self.state.pairs.pairs[p];
+                let (i, j) = (i as usize, j as usize);
+                let (scr, buf) = scratch;
+                buf.clear();
+                if b.active[i] && b.active[j] {
+                    self.pair_contacts(i, j, scr, buf);
+                }
+                if buf.is_empty() {
+                    out.lens.push(0);
+                    out.forces.push(PairForce::default());
+                    continue;
+                }
+                let start = out.history.len();
+                let m_eff = b.mass_kg[i] * b.mass_kg[j] / (b.mass_kg[i] + b.mass_kg[j]);
+                let f = resolve_pair(
+                    &self.body_law,
+                    buf,
+                    &self.motion(i),
+                    &self.motion(j),
+                    m_eff,
+                    self.state.pairs.history(p),
+                    dt,
+                    &mut out.history,
+                    None,
+                );
+                out.penetrations += buf.iter().filter(|c| c.core_distance < 0.0).count() as u64;
+                out.lens.push((out.history.len() - start) as u32);
+                out.forces.push(f);
+            }
+            out
+        };
+        let n_chunks = n_pairs.div_ceil(CHUNK);
+        let chunks: Vec<ChunkOut> = match pool {
+            Some(pool) => pool.install(|| {
+                (0..n_chunks)
+                    .into_par_iter()
+                    .map_init(Default::default, |s, c| body_chunk(c, s))
+                    .collect()
+            }),
+            None => {
+                let mut s = Default::default();
+                (0..n_chunks).map(|c| body_chunk(c, &mut s)).collect()
+            }
+        };
+
+        let n_wp = self.state.wall_pairs.pairs.len();
+        let placements: Vec<RigidMotion> = self
+            .walls
+            .iter()
+            .map(|w| w.placement(self.state.time_s).motion)
+            .collect();
+        let wall_chunk = |c: usize, scratch: &mut (WallScratch, Vec<WallContact>, Vec<FeatureContact>, Vec<DVec3>)| {
+            let b = &self.state.bodies;
+            let mut out = ChunkOut::default();
+            for p in c * CHUNK..((c + 1) * CHUNK).min(n_wp) {
+                let [i, w] = self.state.wall_pairs.pairs[p];
+                let (i, w) = (i as usize, w as usize);
+                let (scr, wbuf, buf, fbuf) = scratch;
+                wbuf.clear();
+                if b.active[i] {
+                    self.wall_pair_contacts(p, i, w, scr, wbuf);
+                }
+                if wbuf.is_empty() {
+                    out.lens.push(0);
+                    out.forces.push(PairForce::default());
+                    continue;
+                }
+                buf.clear();
+                buf.extend(wbuf.iter().map(|c| c.contact));
+                fbuf.clear();
+                let start = out.history.len();
+                let f = resolve_pair(
+                    &self.wall_law,
+                    buf,
+                    &self.motion(i),
+                    &placements[w],
+                    b.mass_kg[i],
+                    self.state.wall_pairs.history(p),
+                    dt,
+                    &mut out.history,
+                    Some(fbuf),
+                );
+                out.triangle_forces
+                    .extend(wbuf.iter().zip(fbuf.iter()).map(|(c, f)| (c.triangle, *f)));
+                out.penetrations += buf.iter().filter(|c| c.core_distance < 0.0).count() as u64;
+                out.lens.push((out.history.len() - start) as u32);
+                out.forces.push(f);
+            }
+            out
+        };
+        let n_wchunks = n_wp.div_ceil(CHUNK);
+        let wchunks: Vec<ChunkOut> = match pool {
+            Some(pool) => pool.install(|| {
+                (0..n_wchunks)
+                    .into_par_iter()
+                    .map_init(Default::default, |s, c| wall_chunk(c, s))
+                    .collect()
+            }),
+            None => {
+                let mut s = Default::default();
+                (0..n_wchunks).map(|c| wall_chunk(c, &mut s)).collect()
+            }
+        };
+
+        // Deterministic reduction in pair order.
+        let st = &mut self.state;
+        st.bodies.force.iter_mut().for_each(|f| *f = DVec3::ZERO);
+        st.bodies.torque.iter_mut().for_each(|t| *t = DVec3::ZERO);
+        let mut ranges = Vec::with_capacity(n_pairs);
+        let mut entries = Vec::with_capacity(st.pairs.entries.len());
+        let mut p = 0usize;
+        for ch in chunks {
+            for (f, len) in ch.forces.iter().zip(&ch.lens) {
+                let [i, j] = st.pairs.pairs[p];
+                if *len > 0 {
+                    st.bodies.force[i as usize] -= f.force_on_b;
+                    st.bodies.force[j as usize] += f.force_on_b;
+                    st.bodies.torque[i as usize] += f.moment_on_a;
+                    st.bodies.torque[j as usize] += f.moment_on_b;
+                }
+                ranges.push([entries.len() as u32, *len]);
+                p += 1;
+            }
+            entries.extend_from_slice(&ch.history);
+            st.events.core_penetrations += ch.penetrations;
+        }
+        st.pairs.ranges = ranges;
+        st.pairs.entries = entries;
+
+        for l in st.wall_loads.iter_mut() {
+            *l = WallLoad::default();
+        }
+        let mut ranges = Vec::with_capacity(n_wp);
+        let mut entries = Vec::with_capacity(st.wall_pairs.entries.len());
+        let mut p = 0usize;
+        for ch in wchunks {
+            let mut tf = ch.triangle_forces.iter();
+            for (f, len) in ch.forces.iter().zip(&ch.lens) {
+                let [i, w] = st.wall_pairs.pairs[p];
+                if *len > 0 {
+                    st.bodies.force[i as usize] -= f.force_on_b;
+                    st.bodies.torque[i as usize] += f.moment_on_a;
+                    let load = &mut st.wall_loads[w as usize];
+                    load.force_n += f.force_on_b;
+                    load.moment_nm += f.moment_on_b;
+                    let sums = &mut st.triangle_force_sum[w as usize];
+                    for _ in 0..*len {
+                        if let Some(&(t, fc)) = tf.next() {
+                            sums[t as usize] += fc;
+                        }
+                    }
+                }
+                ranges.push([entries.len() as u32, *len]);
+                p += 1;
+            }
+            entries.extend_from_slice(&ch.history);
+            st.events.core_penetrations += ch.penetrations;
+        }
+        st.wall_pairs.ranges = ranges;
+        st.wall_pairs.entries = entries;
+        for (sum, load) in st.wall_sample_sum.iter_mut().zip(&st.wall_loads) {
+            sum.force_n += load.force_n;
+            sum.moment_nm += load.moment_nm;
+        }
+        st.wall_sample_steps += 1;
+        st.triangle_steps += 1;
+    }
+
+    /// One velocity-Verlet step on the CPU (the reference backend's step).
+    ///
+    /// # Errors
+    /// [`DemError::NonFinite`] when a body's state is no longer finite.
+    pub fn step(&mut self, pool: &rayon::ThreadPool) -> Result<(), DemError> {
+        let dt = self.config.time_step_s;
+        let g = self.config.gravity_m_s2;
+        {
+            let b = &mut self.state.bodies;
+            pool.install(|| {
+                b.position
+                    .par_iter_mut()
+                    .zip(b.velocity.par_iter_mut())
+                    .zip(b.rotation.par_iter_mut())
+                    .zip(b.angular_momentum_body.par_iter_mut())
+                    .zip(b.force.par_iter())
+                    .zip(
+                        b.torque
+                            .par_iter()
+                            .zip(b.mass_kg.par_iter().zip(b.inertia_kg_m2.par_iter().zip(b.active.par_iter()))),
+                    )
+                    .with_min_len(256)
+                    .for_each(|(((((x, v), q), l), f), (t, (m, (inertia, active))))| {
+                        if !*active {
+                            return;
+                        }
+                        kick(v, l, *q, *f, *t, *m, g, 0.5 * dt);
+                        *x += *v * dt;
+                        free_rotation(q, l, *inertia, dt);
+                    })
+            });
+        }
+        self.state.time_s = self.config.time_step_s * (self.state.step + 1) as f64;
+        self.state.step += 1;
+        self.pose_walls();
+        self.check_bodies()?;
+        self.omega = self.compute_omega();
+        let moved = {
+            let b = &self.state.bodies;
+            let body = max_displacement(&self.state.verlet_reference, &b.position);
+            let wall = self
+                .posed
+                .iter()
+                .zip(&self.state.wall_reference)
+                .map(|(p, r)| max_displacement(r, &p.vertices))
+                .fold(0.0, f64::max);
+            body + wall
+        };
+        if self.state.rebuild_pending || moved > 0.5 * self.skin_m {
+            self.rebuild();
+        }
+        self.compute_forces(Some(pool));
+        {
+            let b = &mut self.state.bodies;
+            pool.install(|| {
+                b.velocity
+                    .par_iter_mut()
+                    .zip(b.angular_momentum_body.par_iter_mut())
+                    .zip(b.rotation.par_iter())
+                    .zip(b.force.par_iter().zip(b.torque.par_iter()))
+                    .zip(b.mass_kg.par_iter().zip(b.active.par_iter()))
+                    .with_min_len(256)
+                    .for_each(|((((v, l), q), (f, t)), (m, active))| {
+                        if *active {
+                            kick(v, l, *q, *f, *t, *m, g, 0.5 * dt);
+                        }
+                    })
+            });
+        }
+        self.omega = self.compute_omega();
+        Ok(())
+    }
+
+    /// NaN guard and domain check: a body whose centre left the domain is deactivated
+    /// (counted in [`Events::left_domain`]).
+    fn check_bodies(&mut self) -> Result<(), DemError> {
+        let (lo, hi) = (self.config.domain_min_m, self.config.domain_max_m);
+        let step = self.state.step;
+        let b = &mut self.state.bodies;
+        for i in 0..b.len() {
+            if !b.active[i] {
+                continue;
+            }
+            if !(b.position[i].is_finite()
+                && b.velocity[i].is_finite()
+                && b.angular_momentum_body[i].is_finite()
+                && b.rotation[i].is_finite())
+            {
+                return Err(DemError::NonFinite { body: i, step });
+            }
+            let x = b.position[i];
+            if x.cmplt(lo).any() || x.cmpgt(hi).any() {
+                b.active[i] = false;
+                b.velocity[i] = DVec3::ZERO;
+                b.angular_momentum_body[i] = DVec3::ZERO;
+                b.force[i] = DVec3::ZERO;
+                b.torque[i] = DVec3::ZERO;
+                self.state.events.left_domain += 1;
+                self.state.rebuild_pending = true;
+            }
+        }
+        Ok(())
+    }
+
+    /// Excludes the contact between bodies a and b (e.g. bonded elements) until
+    /// [`World::include_pair`].
+    pub fn exclude_pair(&mut self, a: u32, b: u32) {
+        let p = [a.min(b), a.max(b)];
+        if let Err(k) = self.state.excluded.binary_search(&p) {
+            self.state.excluded.insert(k, p);
+            self.state.rebuild_pending = true;
+        }
+    }
+
+    /// Lets bodies a and b interact by contact again (e.g. after their bond broke).
+    pub fn include_pair(&mut self, a: u32, b: u32) {
+        let p = [a.min(b), a.max(b)];
+        if let Ok(k) = self.state.excluded.binary_search(&p) {
+            self.state.excluded.remove(k);
+            self.state.rebuild_pending = true;
+        }
+    }
+
+    /// Sets the velocity and angular velocity (world) of body i, e.g. to hand a rock's
+    /// velocity field to the elements that replace it. Not validated here: a non-finite
+    /// value is caught by the next step's guard.
+    pub fn set_velocity(&mut self, i: usize, velocity_m_s: DVec3, angular_velocity_rad_s: DVec3) {
+        let b = &mut self.state.bodies;
+        if i < b.len() {
+            b.velocity[i] = velocity_m_s;
+            b.angular_momentum_body[i] =
+                b.inertia_kg_m2[i] * (b.rotation[i].conjugate() * angular_velocity_rad_s);
+            self.omega[i] = angular_velocity_rad_s;
+        }
+    }
+
+    /// Settings.
+    pub fn config(&self) -> &DemConfig {
+        &self.config
+    }
+    /// Walls.
+    pub fn walls(&self) -> &[Wall] {
+        &self.walls
+    }
+    /// Walls placed at the current time.
+    pub fn posed_walls(&self) -> &[PosedWall] {
+        &self.posed
+    }
+    /// The state.
+    pub fn state(&self) -> &WorldState {
+        &self.state
+    }
+    /// The bodies.
+    pub fn bodies(&self) -> &Bodies {
+        &self.state.bodies
+    }
+    /// Simulated time (s).
+    pub fn time_s(&self) -> f64 {
+        self.state.time_s
+    }
+    /// Verlet skin in use (m).
+    pub fn skin_m(&self) -> f64 {
+        self.skin_m
+    }
+    /// World angular velocity of body i.
+    pub fn angular_velocity(&self, i: usize) -> DVec3 {
+        self.omega[i]
+    }
+    /// Number of live feature contacts (body-body, body-wall).
+    pub fn contact_counts(&self) -> (usize, usize) {
+        (self.state.pairs.contact_count(), self.state.wall_pairs.contact_count())
+    }
+    /// The body-body contact law.
+    pub fn body_law(&self) -> &ContactLaw {
+        &self.body_law
+    }
+
+    /// World angular momentum of body i about its centre of mass.
+    pub fn angular_momentum(&self, i: usize) -> DVec3 {
+        self.state.bodies.rotation[i] * self.state.bodies.angular_momentum_body[i]
+    }
+
+    /// Kinetic energy of the active bodies (translation + rotation, J).
+    pub fn kinetic_energy(&self) -> f64 {
+        let b = &self.state.bodies;
+        (0..b.len())
+            .filter(|&i| b.active[i])
+            .map(|i| {
+                0.5 * b.mass_kg[i] * b.velocity[i].length_squared()
+                    + rotational_energy(b.angular_momentum_body[i], b.inertia_kg_m2[i])
+            })
+            .sum()
+    }
+
+    /// The average wall loads since the last call (over the steps since then) and resets
+    /// the sums; `None` if no step was summed.
+    pub fn take_wall_samples(&mut self) -> Option<Vec<WallLoad>> {
+        let n = self.state.wall_sample_steps;
+        if n == 0 {
+            return None;
+        }
+        let out = self
+            .state
+            .wall_sample_sum
+            .iter_mut()
+            .map(|s| {
+                let avg = WallLoad {
+                    force_n: s.force_n / n as f64,
+                    moment_nm: s.moment_nm / n as f64,
+                };
+                *s = WallLoad::default();
+                avg
+            })
+            .collect();
+        self.state.wall_sample_steps = 0;
+        Some(out)
+    }
+
+    /// Per wall and triangle, the average force since the last call (N), and resets.
+    pub fn take_triangle_forces(&mut self) -> Vec<Vec<DVec3>> {
+        let n = self.state.triangle_steps.max(1) as f64;
+        let out = self
+            .state
+            .triangle_force_sum
+            .iter_mut()
+            .map(|v| {
+                let avg = v.iter().map(|f| *f / n).collect();
+                v.iter_mut().for_each(|f| *f = DVec3::ZERO);
+                avg
+            })
+            .collect();
+        self.state.triangle_steps = 0;
+        out
+    }
+
+    /// Serialises the dynamic state (bit-exact JSON: floats round-trip).
+    ///
+    /// # Errors
+    /// [`DemError::Checkpoint`] if serialisation fails.
+    pub fn checkpoint_bytes(&self) -> Result<Vec<u8>, DemError> {
+        serde_json::to_vec(&self.state).map_err(|e| DemError::Checkpoint(e.to_string()))
+    }
+
+    /// Restores a state written by [`World::checkpoint_bytes`] into a world built from the
+    /// same settings and walls; the continuation is bit-identical to the uninterrupted run.
+    ///
+    /// # Errors
+    /// [`DemError::Checkpoint`] for unreadable data or a wall set that does not match.
+    pub fn restore_checkpoint(&mut self, bytes: &[u8]) -> Result<(), DemError> {
+        let state: WorldState =
+            serde_json::from_slice(bytes).map_err(|e| DemError::Checkpoint(e.to_string()))?;
+        if state.wall_loads.len() != self.walls.len()
+            || state
+                .triangle_force_sum
+                .iter()
+                .zip(&self.walls)
+                .any(|(t, w)| t.len() != w.mesh.triangles().len())
+        {
+            return Err(DemError::Checkpoint(
+                "the checkpoint's walls do not match this scenario's walls".into(),
+            ));
+        }
+        let n = state.bodies.len();
+        let b = &state.bodies;
+        if [
+            b.shape.len(),
+            b.velocity.len(),
+            b.rotation.len(),
+            b.angular_momentum_body.len(),
+            b.mass_kg.len(),
+            b.inertia_kg_m2.len(),
+            b.dilation_m.len(),
+            b.core_radius_m.len(),
+            b.active.len(),
+            b.force.len(),
+            b.torque.len(),
+        ]
+        .iter()
+        .any(|&l| l != n)
+            || b.shape.iter().any(|&s| s as usize >= b.shapes.len())
+        {
+            return Err(DemError::Checkpoint("inconsistent body arrays".into()));
+        }
+        self.state = state;
+        self.update_skin();
+        self.check_time_step()?;
+        self.pose_walls();
+        self.omega = self.compute_omega();
+        Ok(())
+    }
+}
