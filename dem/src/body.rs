@@ -47,7 +47,11 @@ impl BodyInit {
             faces,
             dilation_radius_m,
             mass_kg: props.mass_kg(density_kg_m3),
-            center_of_mass_m: DVec3::new(props.centroid_m[0], props.centroid_m[1], props.centroid_m[2]),
+            center_of_mass_m: DVec3::new(
+                props.centroid_m[0],
+                props.centroid_m[1],
+                props.centroid_m[2],
+            ),
             principal_inertia_kg_m2: DVec3::new(m[0], m[1], m[2]),
             principal_axes: DQuat::from_xyzw(q.i, q.j, q.k, q.w).normalize(),
             velocity_m_s: DVec3::ZERO,

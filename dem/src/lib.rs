@@ -35,6 +35,7 @@ mod body;
 mod integrate;
 mod output;
 mod scenario;
+pub mod scenes;
 mod wall;
 mod world;
 
@@ -46,7 +47,7 @@ pub use scenario::{
     FeedSpec, OutputSpec, Scenario, ShapeKind, WallSpec, build_world, feed_bodies, rock_body,
 };
 pub use wall::{Wall, WallMotion, WallPlacement};
-pub use world::{Bodies, DemConfig, Events, World, WorldState, WallLoad};
+pub use world::{Bodies, DemConfig, Events, WallLoad, World, WorldState};
 
 /// Errors of the DEM engine.
 #[derive(Debug, thiserror::Error)]

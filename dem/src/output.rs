@@ -7,10 +7,13 @@ use std::path::Path;
 
 use glam::DVec3;
 
-use crate::{DemError, World, WallLoad};
+use crate::{DemError, WallLoad, World};
 
 fn vec_array(out: &mut String, name: &str, values: impl Iterator<Item = DVec3>) {
-    let _ = writeln!(out, r#"<DataArray type="Float64" Name="{name}" NumberOfComponents="3" format="ascii">"#);
+    let _ = writeln!(
+        out,
+        r#"<DataArray type="Float64" Name="{name}" NumberOfComponents="3" format="ascii">"#
+    );
     for v in values {
         let _ = writeln!(out, "{:e} {:e} {:e}", v.x, v.y, v.z);
     }
@@ -18,7 +21,10 @@ fn vec_array(out: &mut String, name: &str, values: impl Iterator<Item = DVec3>) 
 }
 
 fn int_array(out: &mut String, ty: &str, name: &str, values: impl Iterator<Item = i64>) {
-    let _ = writeln!(out, r#"<DataArray type="{ty}" Name="{name}" format="ascii">"#);
+    let _ = writeln!(
+        out,
+        r#"<DataArray type="{ty}" Name="{name}" format="ascii">"#
+    );
     for v in values {
         let _ = write!(out, "{v} ");
     }
@@ -38,7 +44,12 @@ pub fn bodies_vtu(world: &World) -> String {
     for &i in &ids {
         let shape = &b.shapes[b.shape[i] as usize];
         let base = points.len() as i64;
-        points.extend(shape.vertices().iter().map(|v| b.position[i] + b.rotation[i] * *v));
+        points.extend(
+            shape
+                .vertices()
+                .iter()
+                .map(|v| b.position[i] + b.rotation[i] * *v),
+        );
         conn.extend((0..shape.vertices().len() as i64).map(|k| base + k));
         offsets.push(conn.len() as i64);
         faces.push(shape.faces().len() as i64);
@@ -50,11 +61,18 @@ pub fn bodies_vtu(world: &World) -> String {
         face_offsets.push(faces.len() as i64);
     }
     let mut s = String::new();
-    s.push_str(r#"<?xml version="1.0"?>
+    s.push_str(
+        r#"<?xml version="1.0"?>
 <VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" header_type="UInt64">
 <UnstructuredGrid>
-"#);
-    let _ = writeln!(s, r#"<Piece NumberOfPoints="{}" NumberOfCells="{}">"#, points.len(), ids.len());
+"#,
+    );
+    let _ = writeln!(
+        s,
+        r#"<Piece NumberOfPoints="{}" NumberOfCells="{}">"#,
+        points.len(),
+        ids.len()
+    );
     s.push_str("<Points>\n");
     vec_array(&mut s, "Points", points.iter().copied());
     s.push_str("</Points>\n<Cells>\n");
@@ -65,7 +83,11 @@ pub fn bodies_vtu(world: &World) -> String {
     int_array(&mut s, "Int64", "faceoffsets", face_offsets.into_iter());
     s.push_str("</Cells>\n<CellData Vectors=\"velocity\">\n");
     vec_array(&mut s, "velocity", ids.iter().map(|&i| b.velocity[i]));
-    vec_array(&mut s, "angular_velocity", ids.iter().map(|&i| world.angular_velocity(i)));
+    vec_array(
+        &mut s,
+        "angular_velocity",
+        ids.iter().map(|&i| world.angular_velocity(i)),
+    );
     int_array(&mut s, "Int64", "body_id", ids.iter().map(|&i| i as i64));
     s.push_str("</CellData>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n");
     s
@@ -78,21 +100,41 @@ pub fn wall_vtu(world: &World, w: usize, triangle_force_n: &[DVec3]) -> String {
     let mesh = &world.walls()[w].mesh;
     let tris = mesh.triangles();
     let mut s = String::new();
-    s.push_str(r#"<?xml version="1.0"?>
+    s.push_str(
+        r#"<?xml version="1.0"?>
 <VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" header_type="UInt64">
 <UnstructuredGrid>
-"#);
-    let _ = writeln!(s, r#"<Piece NumberOfPoints="{}" NumberOfCells="{}">"#, posed.vertices.len(), tris.len());
+"#,
+    );
+    let _ = writeln!(
+        s,
+        r#"<Piece NumberOfPoints="{}" NumberOfCells="{}">"#,
+        posed.vertices.len(),
+        tris.len()
+    );
     s.push_str("<Points>\n");
     vec_array(&mut s, "Points", posed.vertices.iter().copied());
     s.push_str("</Points>\n<Cells>\n");
-    int_array(&mut s, "Int64", "connectivity", tris.iter().flat_map(|t| t.map(|v| v as i64)));
-    int_array(&mut s, "Int64", "offsets", (1..=tris.len() as i64).map(|k| 3 * k));
+    int_array(
+        &mut s,
+        "Int64",
+        "connectivity",
+        tris.iter().flat_map(|t| t.map(|v| v as i64)),
+    );
+    int_array(
+        &mut s,
+        "Int64",
+        "offsets",
+        (1..=tris.len() as i64).map(|k| 3 * k),
+    );
     int_array(&mut s, "UInt8", "types", tris.iter().map(|_| 5));
     s.push_str("</Cells>\n<CellData Vectors=\"force\" Scalars=\"pressure\">\n");
     let force = |t: usize| triangle_force_n.get(t).copied().unwrap_or(DVec3::ZERO);
     vec_array(&mut s, "force", (0..tris.len()).map(force));
-    let _ = writeln!(s, r#"<DataArray type="Float64" Name="pressure" format="ascii">"#);
+    let _ = writeln!(
+        s,
+        r#"<DataArray type="Float64" Name="pressure" format="ascii">"#
+    );
     for t in 0..tris.len() {
         let p = force(t).dot(posed.normals[t]).abs() / mesh.triangle_area(t);
         let _ = write!(s, "{p:e} ");
@@ -103,9 +145,14 @@ pub fn wall_vtu(world: &World, w: usize, triangle_force_n: &[DVec3]) -> String {
 
 /// A ParaView collection (.pvd) listing `(time_s, file name)` frames.
 pub fn pvd_collection(frames: &[(f64, String)]) -> String {
-    let mut s = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n<Collection>\n");
+    let mut s = String::from(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n<Collection>\n",
+    );
     for (t, f) in frames {
-        let _ = writeln!(s, r#"<DataSet timestep="{t:e}" group="" part="0" file="{f}"/>"#);
+        let _ = writeln!(
+            s,
+            r#"<DataSet timestep="{t:e}" group="" part="0" file="{f}"/>"#
+        );
     }
     s.push_str("</Collection>\n</VTKFile>\n");
     s

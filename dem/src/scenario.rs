@@ -199,7 +199,13 @@ fn box_mesh(lo: DVec3, hi: DVec3, open_top: bool) -> Result<WallMesh, DemError> 
             )
         })
         .collect();
-    let mut quads = vec![[0, 1, 3, 2], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]];
+    let mut quads = vec![
+        [0, 1, 3, 2],
+        [0, 4, 5, 1],
+        [2, 3, 7, 6],
+        [0, 2, 6, 4],
+        [1, 5, 7, 3],
+    ];
     if !open_top {
         quads.push([4, 6, 7, 5]);
     }
@@ -210,7 +216,13 @@ fn box_mesh(lo: DVec3, hi: DVec3, open_top: bool) -> Result<WallMesh, DemError> 
     Ok(WallMesh::new(v, tris)?)
 }
 
-fn drum_mesh(c: DVec3, axis: DVec3, radius: f64, length: f64, n: u32) -> Result<WallMesh, DemError> {
+fn drum_mesh(
+    c: DVec3,
+    axis: DVec3,
+    radius: f64,
+    length: f64,
+    n: u32,
+) -> Result<WallMesh, DemError> {
     let a = axis.normalize_or(DVec3::Z);
     let (u, w) = a.any_orthonormal_pair();
     let n = n.max(3);
@@ -255,18 +267,44 @@ impl WallSpec {
     /// Invalid mesh parameters.
     pub fn build(&self) -> Result<Wall, DemError> {
         let (name, mesh, motion, centre) = match self {
-            WallSpec::Box { name, min_m, max_m, open_top, motion } => {
-                (name, box_mesh(*min_m, *max_m, *open_top)?, motion, (*min_m + *max_m) * 0.5)
-            }
-            WallSpec::Drum { name, center_m, axis, radius_m, length_m, segments, motion } => (
+            WallSpec::Box {
+                name,
+                min_m,
+                max_m,
+                open_top,
+                motion,
+            } => (
+                name,
+                box_mesh(*min_m, *max_m, *open_top)?,
+                motion,
+                (*min_m + *max_m) * 0.5,
+            ),
+            WallSpec::Drum {
+                name,
+                center_m,
+                axis,
+                radius_m,
+                length_m,
+                segments,
+                motion,
+            } => (
                 name,
                 drum_mesh(*center_m, *axis, *radius_m, *length_m, *segments)?,
                 motion,
                 *center_m,
             ),
-            WallSpec::Plane { name, center_m, normal, half_size_m, motion } => {
-                (name, plane_mesh(*center_m, *normal, *half_size_m)?, motion, *center_m)
-            }
+            WallSpec::Plane {
+                name,
+                center_m,
+                normal,
+                half_size_m,
+                motion,
+            } => (
+                name,
+                plane_mesh(*center_m, *normal, *half_size_m)?,
+                motion,
+                *center_m,
+            ),
         };
         let reference_point_m = match motion {
             WallMotion::Rotation { axis_point_m, .. } => *axis_point_m,
@@ -287,7 +325,11 @@ impl WallSpec {
 fn template(kind: ShapeKind) -> (Vec<DVec3>, Vec<[u32; 3]>) {
     let orient = |v: &[DVec3], t: [u32; 3]| {
         let [a, b, c] = t.map(|i| v[i as usize]);
-        if (b - a).cross(c - a).dot(a + b + c) < 0.0 { [t[0], t[2], t[1]] } else { t }
+        if (b - a).cross(c - a).dot(a + b + c) < 0.0 {
+            [t[0], t[2], t[1]]
+        } else {
+            t
+        }
     };
     // Brute-force faces of a small point set with no four coplanar points.
     let faces_of = |v: &[DVec3]| {
@@ -331,7 +373,14 @@ fn template(kind: ShapeKind) -> (Vec<DVec3>, Vec<[u32; 3]>) {
                     )
                 })
                 .collect();
-            let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+            let quads = [
+                [0, 2, 3, 1],
+                [4, 5, 7, 6],
+                [0, 1, 5, 4],
+                [2, 6, 7, 3],
+                [0, 4, 6, 2],
+                [1, 3, 7, 5],
+            ];
             let t = quads
                 .iter()
                 .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
@@ -340,7 +389,14 @@ fn template(kind: ShapeKind) -> (Vec<DVec3>, Vec<[u32; 3]>) {
             (v, t)
         }
         ShapeKind::Octahedron => {
-            let v = vec![DVec3::X, -DVec3::X, DVec3::Y, -DVec3::Y, DVec3::Z, -DVec3::Z];
+            let v = vec![
+                DVec3::X,
+                -DVec3::X,
+                DVec3::Y,
+                -DVec3::Y,
+                DVec3::Z,
+                -DVec3::Z,
+            ];
             let t = faces_of(&v);
             (v, t)
         }
@@ -394,8 +450,13 @@ fn random_rotation(rng: &mut ChaCha8Rng) -> DQuat {
     // Uniform random rotation (Shoemake).
     let (u1, u2, u3): (f64, f64, f64) = (rng.random(), rng.random(), rng.random());
     let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
-    DQuat::from_xyzw(a * (TAU * u2).sin(), a * (TAU * u2).cos(), b * (TAU * u3).sin(), b * (TAU * u3).cos())
-        .normalize()
+    DQuat::from_xyzw(
+        a * (TAU * u2).sin(),
+        a * (TAU * u2).cos(),
+        b * (TAU * u3).sin(),
+        b * (TAU * u3).cos(),
+    )
+    .normalize()
 }
 
 /// Generates the rocks of a feed on a lattice (one rock per cell of side size + 2r +
@@ -412,7 +473,11 @@ pub fn feed_bodies(
     let cell = 1.1 * (feed.size_m + 2.0 * dilation_radius_m);
     let ext = feed.region_max_m - feed.region_min_m;
     let n = (ext / cell).floor();
-    let (nx, ny, nz) = (n.x.max(0.0) as usize, n.y.max(0.0) as usize, n.z.max(0.0) as usize);
+    let (nx, ny, nz) = (
+        n.x.max(0.0) as usize,
+        n.y.max(0.0) as usize,
+        n.z.max(0.0) as usize,
+    );
     if nx * ny * nz < feed.count {
         return Err(DemError::Scenario(format!(
             "feed region holds {} rocks of size {} m, {} requested",
@@ -421,20 +486,29 @@ pub fn feed_bodies(
             feed.count
         )));
     }
-    if !(feed.stretch_max >= 1.0) {
+    if feed.stretch_max.is_nan() || feed.stretch_max < 1.0 {
         return Err(DemError::Scenario("stretch_max must be ≥ 1".into()));
     }
     let mut out = Vec::with_capacity(feed.count);
     for k in 0..feed.count {
         let (ix, iy, iz) = (k % nx, (k / nx) % ny, k / (nx * ny));
-        let c = feed.region_min_m + DVec3::new(ix as f64 + 0.5, iy as f64 + 0.5, iz as f64 + 0.5) * cell;
+        let c = feed.region_min_m
+            + DVec3::new(ix as f64 + 0.5, iy as f64 + 0.5, iz as f64 + 0.5) * cell;
         let stretch = DVec3::new(
             rng.random_range(1.0..=feed.stretch_max),
             rng.random_range(1.0..=feed.stretch_max),
             rng.random_range(1.0..=feed.stretch_max),
         );
         let q = random_rotation(rng);
-        let mut b = rock_body(feed.shape, feed.size_m, stretch, q, c, dilation_radius_m, density_kg_m3)?;
+        let mut b = rock_body(
+            feed.shape,
+            feed.size_m,
+            stretch,
+            q,
+            c,
+            dilation_radius_m,
+            density_kg_m3,
+        )?;
         b.velocity_m_s = feed.velocity_m_s;
         out.push(b);
     }
@@ -446,11 +520,20 @@ pub fn feed_bodies(
 /// # Errors
 /// Any invalid part of the scenario.
 pub fn build_world(s: &Scenario) -> Result<World, DemError> {
-    let walls = s.walls.iter().map(WallSpec::build).collect::<Result<Vec<_>, _>>()?;
+    let walls = s
+        .walls
+        .iter()
+        .map(WallSpec::build)
+        .collect::<Result<Vec<_>, _>>()?;
     let mut rng = ChaCha8Rng::seed_from_u64(s.seed);
     let mut bodies = Vec::new();
     for f in &s.feed {
-        bodies.extend(feed_bodies(f, s.dilation_radius_m, s.density_kg_m3, &mut rng)?);
+        bodies.extend(feed_bodies(
+            f,
+            s.dilation_radius_m,
+            s.density_kg_m3,
+            &mut rng,
+        )?);
     }
     World::new(s.dem.clone(), walls, bodies)
 }

@@ -47,7 +47,13 @@ impl WallMotion {
     /// (pivot at t, rotation R(t), pivot velocity, angular velocity) of the motion.
     pub fn state(&self, t: f64) -> (DVec3, DVec3, DQuat, DVec3, DVec3) {
         match *self {
-            WallMotion::Fixed => (DVec3::ZERO, DVec3::ZERO, DQuat::IDENTITY, DVec3::ZERO, DVec3::ZERO),
+            WallMotion::Fixed => (
+                DVec3::ZERO,
+                DVec3::ZERO,
+                DQuat::IDENTITY,
+                DVec3::ZERO,
+                DVec3::ZERO,
+            ),
             WallMotion::Translation { velocity_m_s } => (
                 DVec3::ZERO,
                 velocity_m_s * t,
@@ -75,7 +81,8 @@ impl WallMotion {
                 precession_rad_s,
                 spin_rad_s,
             } => {
-                let outer = DQuat::from_rotation_z(precession_rad_s * t) * DQuat::from_rotation_y(tilt_rad);
+                let outer =
+                    DQuat::from_rotation_z(precession_rad_s * t) * DQuat::from_rotation_y(tilt_rad);
                 let r = outer * DQuat::from_rotation_z((spin_rad_s - precession_rad_s) * t);
                 let axis = outer * DVec3::Z;
                 let omega = DVec3::Z * precession_rad_s + axis * (spin_rad_s - precession_rad_s);

@@ -3,10 +3,9 @@
 
 use glam::{DQuat, DVec3};
 use krossa_contact::{
-    ContactLaw, ContactParams, ConvexShape, FeatureContact, HistoryEntry, Material,
-    NarrowScratch, PairForce, PairHistory, Pose, PosedWall, RigidMotion, WallContact,
-    WallScratch, body_contacts, max_displacement, resolve_pair, sphere_pairs, triangle_pairs,
-    wall_contacts,
+    ContactLaw, ContactParams, ConvexShape, FeatureContact, HistoryEntry, Material, NarrowScratch,
+    PairForce, PairHistory, Pose, PosedWall, RigidMotion, WallContact, WallScratch, body_contacts,
+    max_displacement, resolve_pair, sphere_pairs, triangle_pairs, wall_contacts,
 };
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -205,9 +204,21 @@ impl World {
     /// # Errors
     /// Invalid parameters or shapes, a time step above twice the stable one (unless
     /// allowed), or bodies overlapping beyond the tolerance.
-    pub fn new(config: DemConfig, walls: Vec<Wall>, bodies: Vec<BodyInit>) -> Result<Self, DemError> {
-        let body_law = ContactLaw::new(config.body_material, config.body_material, config.body_contact)?;
-        let wall_law = ContactLaw::new(config.body_material, config.wall_material, config.wall_contact)?;
+    pub fn new(
+        config: DemConfig,
+        walls: Vec<Wall>,
+        bodies: Vec<BodyInit>,
+    ) -> Result<Self, DemError> {
+        let body_law = ContactLaw::new(
+            config.body_material,
+            config.body_material,
+            config.body_contact,
+        )?;
+        let wall_law = ContactLaw::new(
+            config.body_material,
+            config.wall_material,
+            config.wall_contact,
+        )?;
         if !(config.time_step_s > 0.0 && config.time_step_s.is_finite()) {
             return Err(DemError::InvalidConfig(format!(
                 "time_step_s must be positive, got {}",
@@ -215,7 +226,7 @@ impl World {
             )));
         }
         for w in &walls {
-            if !(w.dilation_radius_m >= 0.0) {
+            if w.dilation_radius_m.is_nan() || w.dilation_radius_m < 0.0 {
                 return Err(DemError::InvalidConfig(format!(
                     "wall `{}`: dilation radius must be ≥ 0",
                     w.name
@@ -252,7 +263,10 @@ impl World {
     ///
     /// # Errors
     /// As [`World::new`].
-    pub fn add_bodies(&mut self, bodies: Vec<BodyInit>) -> Result<std::ops::Range<usize>, DemError> {
+    pub fn add_bodies(
+        &mut self,
+        bodies: Vec<BodyInit>,
+    ) -> Result<std::ops::Range<usize>, DemError> {
         let first = self.state.bodies.len();
         for (k, init) in bodies.into_iter().enumerate() {
             self.push_body(init).map_err(|e| match e {
@@ -279,7 +293,9 @@ impl World {
         if !(init.mass_kg > 0.0 && init.mass_kg.is_finite()) {
             return Err(bad(format!("mass must be positive, got {}", init.mass_kg)));
         }
-        if !init.principal_inertia_kg_m2.is_finite() || init.principal_inertia_kg_m2.min_element() <= 0.0 {
+        if !init.principal_inertia_kg_m2.is_finite()
+            || init.principal_inertia_kg_m2.min_element() <= 0.0
+        {
             return Err(bad("principal inertia must be positive".into()));
         }
         if !(init.dilation_radius_m > 0.0 && init.dilation_radius_m.is_finite()) {
@@ -438,7 +454,13 @@ impl World {
         }
     }
 
-    fn pair_contacts(&self, i: usize, j: usize, scratch: &mut NarrowScratch, out: &mut Vec<FeatureContact>) {
+    fn pair_contacts(
+        &self,
+        i: usize,
+        j: usize,
+        scratch: &mut NarrowScratch,
+        out: &mut Vec<FeatureContact>,
+    ) {
         let b = &self.state.bodies;
         let reach = b.core_radius_m[i] + b.dilation_m[i] + b.core_radius_m[j] + b.dilation_m[j];
         if (b.position[j] - b.position[i]).length_squared() >= reach * reach {
@@ -484,20 +506,29 @@ impl World {
         let t = self.state.time_s;
         for (w, wall) in self.walls.iter().enumerate() {
             let pl = wall.placement(t);
-            wall.mesh.pose_into(pl.rotation, pl.translation, &mut self.posed[w]);
+            wall.mesh
+                .pose_into(pl.rotation, pl.translation, &mut self.posed[w]);
         }
     }
 
     fn compute_omega(&self) -> Vec<DVec3> {
         let b = &self.state.bodies;
         (0..b.len())
-            .map(|i| angular_velocity(b.rotation[i], b.angular_momentum_body[i], b.inertia_kg_m2[i]))
+            .map(|i| {
+                angular_velocity(
+                    b.rotation[i],
+                    b.angular_momentum_body[i],
+                    b.inertia_kg_m2[i],
+                )
+            })
             .collect()
     }
 
     fn rebuild(&mut self) {
         let b = &self.state.bodies;
-        let radii: Vec<f64> = (0..b.len()).map(|i| b.core_radius_m[i] + b.dilation_m[i]).collect();
+        let radii: Vec<f64> = (0..b.len())
+            .map(|i| b.core_radius_m[i] + b.dilation_m[i])
+            .collect();
         let mut pairs = Vec::new();
         sphere_pairs(&b.position, &radii, &b.active, self.skin_m, &mut pairs);
         if !self.state.excluded.is_empty() {
@@ -610,7 +641,13 @@ impl World {
             .iter()
             .map(|w| w.placement(self.state.time_s).motion)
             .collect();
-        let wall_chunk = |c: usize, scratch: &mut (WallScratch, Vec<WallContact>, Vec<FeatureContact>, Vec<DVec3>)| {
+        let wall_chunk = |c: usize,
+                          scratch: &mut (
+            WallScratch,
+            Vec<WallContact>,
+            Vec<FeatureContact>,
+            Vec<DVec3>,
+        )| {
             let b = &self.state.bodies;
             let mut out = ChunkOut::default();
             for p in c * CHUNK..((c + 1) * CHUNK).min(n_wp) {
@@ -744,9 +781,11 @@ impl World {
                     .zip(b.angular_momentum_body.par_iter_mut())
                     .zip(b.force.par_iter())
                     .zip(
-                        b.torque
-                            .par_iter()
-                            .zip(b.mass_kg.par_iter().zip(b.inertia_kg_m2.par_iter().zip(b.active.par_iter()))),
+                        b.torque.par_iter().zip(
+                            b.mass_kg
+                                .par_iter()
+                                .zip(b.inertia_kg_m2.par_iter().zip(b.active.par_iter())),
+                        ),
                     )
                     .with_min_len(256)
                     .for_each(|(((((x, v), q), l), f), (t, (m, (inertia, active))))| {
@@ -897,7 +936,10 @@ impl World {
     }
     /// Number of live feature contacts (body-body, body-wall).
     pub fn contact_counts(&self) -> (usize, usize) {
-        (self.state.pairs.contact_count(), self.state.wall_pairs.contact_count())
+        (
+            self.state.pairs.contact_count(),
+            self.state.wall_pairs.contact_count(),
+        )
     }
     /// The body-body contact law.
     pub fn body_law(&self) -> &ContactLaw {

@@ -30,7 +30,10 @@ fn collide(a: [DVec3; 4], b: [DVec3; 4]) -> (f64, usize) {
     let mut w = World::new(cfg, vec![], vec![ba, bb]).unwrap();
     let approach = w.bodies().velocity[0].z - w.bodies().velocity[1].z;
     let (mut touched, mut max_contacts) = (false, 0);
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
     for _ in 0..200_000 {
         w.step(&pool).unwrap();
         let n = w.contact_counts().0;
@@ -67,13 +70,17 @@ fn restitution_head_on_vertex_face() {
 fn restitution_face_on() {
     let edge = 0.01;
     let h = edge * (2.0f64 / 3.0).sqrt();
-    let flip = DQuat::from_rotation_x(std::f64::consts::PI) * DQuat::from_rotation_z(std::f64::consts::FRAC_PI_3);
+    let flip = DQuat::from_rotation_x(std::f64::consts::PI)
+        * DQuat::from_rotation_z(std::f64::consts::FRAC_PI_3);
     let a = regular_tet(edge, DVec3::ZERO, flip);
     let gap = 1e-4;
     let b = regular_tet(edge, DVec3::new(0.0, 0.0, 0.5 * h + gap), DQuat::IDENTITY);
     let (e, n) = collide(a, b);
     eprintln!("restitution {e}, {n} contacts");
-    assert!(n >= 6, "face-on contact has several feature contacts, got {n}");
+    assert!(
+        n >= 6,
+        "face-on contact has several feature contacts, got {n}"
+    );
     assert!((e - 0.5).abs() < 0.01, "restitution {e}");
 }
 
@@ -142,5 +149,8 @@ fn incline_slides_above_friction_angle() {
     let a = (v2 - v1) / 0.06;
     eprintln!("a = {a}");
     let expected = 9.81 * (theta.sin() - mu * theta.cos());
-    assert!(((a - expected) / expected).abs() < 0.01, "a = {a}, expected {expected}");
+    assert!(
+        ((a - expected) / expected).abs() < 0.01,
+        "a = {a}, expected {expected}"
+    );
 }

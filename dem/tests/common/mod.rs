@@ -13,7 +13,13 @@ pub fn regular_tet(edge: f64, c: DVec3, rot: DQuat) -> [DVec3; 4] {
         let a = k * std::f64::consts::TAU / 3.0;
         DVec3::new(r * a.cos(), r * a.sin(), -h / 4.0)
     };
-    [base(0.0), base(1.0), base(2.0), DVec3::new(0.0, 0.0, 0.75 * h)].map(|p| c + rot * p)
+    [
+        base(0.0),
+        base(1.0),
+        base(2.0),
+        DVec3::new(0.0, 0.0, 0.75 * h),
+    ]
+    .map(|p| c + rot * p)
 }
 
 /// Box corners and outward triangles.
@@ -27,7 +33,14 @@ pub fn box_body(half: DVec3, c: DVec3, density: f64, r: f64) -> BodyInit {
             )
         })
         .collect();
-    let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
     let tris: Vec<[u32; 3]> = quads
         .iter()
         .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
@@ -46,7 +59,10 @@ pub fn free_config(dt: f64) -> DemConfig {
 
 /// Runs `steps` steps on a single-threaded pool.
 pub fn run(world: &mut World, steps: u64) {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
     for _ in 0..steps {
         world.step(&pool).unwrap();
     }

@@ -1,0 +1,124 @@
+//! Benchmark scenes, shared by the criterion benches and `krossa bench`.
+
+use glam::{DQuat, DVec3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::{BodyInit, DemConfig, DemError, ShapeKind, WallMotion, WallSpec, World, rock_body};
+
+fn bench_config(dt_s: f64) -> DemConfig {
+    DemConfig {
+        time_step_s: dt_s,
+        characteristic_speed_m_s: 1.0,
+        domain_min_m: DVec3::splat(-10.0),
+        domain_max_m: DVec3::splat(10.0),
+        ..Default::default()
+    }
+}
+
+fn stable(mut cfg: DemConfig, walls: &[WallSpec], bodies: &[BodyInit]) -> Result<World, DemError> {
+    let walls: Vec<_> = walls
+        .iter()
+        .map(WallSpec::build)
+        .collect::<Result<_, _>>()?;
+    cfg.allow_unstable_time_step = true;
+    let probe = World::new(cfg.clone(), walls.clone(), bodies.to_vec())?;
+    cfg.time_step_s = probe.stable_time_step().unwrap_or(cfg.time_step_s);
+    cfg.allow_unstable_time_step = false;
+    World::new(cfg, walls, bodies.to_vec())
+}
+
+/// A dense bed of loose (unbonded) tetrahedral elements: `n³` cubes of side `cube_m`,
+/// each cut into the 6 tetrahedra of its Kuhn triangulation, so the dilated elements tile
+/// the box with face-to-face contact everywhere (the contact count of a settled bed or
+/// more), under gravity in a closed box, rock properties (E = 76 GPa), r = 0.5 mm,
+/// dt = dt_c. 6 n³ elements.
+///
+/// # Errors
+/// Construction errors (none for sane sizes).
+pub fn tetrahedra_bed(n: usize, cube_m: f64) -> Result<World, DemError> {
+    let r = 5e-4;
+    let mut bodies = Vec::with_capacity(6 * n * n * n);
+    let perms = [
+        [0, 1, 2],
+        [0, 2, 1],
+        [1, 0, 2],
+        [1, 2, 0],
+        [2, 0, 1],
+        [2, 1, 0],
+    ];
+    for i in 0..n {
+        for j in 0..n {
+            for k in 0..n {
+                let o = DVec3::new(i as f64, j as f64, k as f64) * cube_m;
+                for p in perms {
+                    let mut c = [DVec3::ZERO; 4];
+                    let mut cur = DVec3::ZERO;
+                    c[0] = o;
+                    for (s, &axis) in p.iter().enumerate() {
+                        cur[axis] = cube_m;
+                        c[s + 1] = o + cur;
+                    }
+                    bodies.push(BodyInit::tetrahedron(c, r, 2700.0)?);
+                }
+            }
+        }
+    }
+    let side = n as f64 * cube_m;
+    let walls = [WallSpec::Box {
+        name: "box".into(),
+        min_m: DVec3::splat(-r),
+        max_m: DVec3::splat(side + r),
+        open_top: false,
+        motion: WallMotion::Fixed,
+    }];
+    stable(bench_config(1e-7), &walls, &bodies)
+}
+
+/// `n³` rigid icosahedral rocks (20 faces, randomly stretched up to 1.3 and rotated) of
+/// size `size_m` on a touching lattice in an open box under gravity, r = 0.5 mm, rock
+/// properties, dt = dt_c.
+///
+/// # Errors
+/// Construction errors.
+pub fn hull_bed(n: usize, size_m: f64, seed: u64) -> Result<World, DemError> {
+    let r = 5e-4;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let pitch = size_m + 2.0 * r + 1e-5;
+    let mut bodies = Vec::with_capacity(n * n * n);
+    for i in 0..n {
+        for j in 0..n {
+            for k in 0..n {
+                let c = (DVec3::new(i as f64, j as f64, k as f64) + 0.5) * pitch;
+                let stretch = DVec3::new(
+                    rng.random_range(1.0..1.3),
+                    rng.random_range(1.0..1.3),
+                    rng.random_range(1.0..1.3),
+                );
+                let axis = DVec3::new(rng.random(), rng.random(), rng.random()) - 0.5;
+                let q = DQuat::from_axis_angle(
+                    axis.normalize_or(DVec3::Z),
+                    rng.random_range(0.0..std::f64::consts::TAU),
+                );
+                bodies.push(rock_body(
+                    ShapeKind::Icosahedron,
+                    size_m,
+                    stretch,
+                    q,
+                    c,
+                    r,
+                    2700.0,
+                )?);
+            }
+        }
+    }
+    let side = n as f64 * pitch;
+    let walls = [WallSpec::Box {
+        name: "box".into(),
+        min_m: DVec3::splat(-1e-5),
+        max_m: DVec3::new(side + 1e-5, side + 1e-5, 2.0 * side),
+        open_top: true,
+        motion: WallMotion::Fixed,
+    }];
+    stable(bench_config(1e-7), &walls, &bodies)
+}
