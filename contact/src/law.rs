@@ -231,9 +231,9 @@ pub fn restitution_of_damping_ratio(zeta: f64) -> f64 {
         let x = x.max(0.0);
         -(x * x.sqrt() + 2.0 * zeta * 1.5f64.sqrt() * x.sqrt().sqrt() * v).max(0.0)
     };
-    let h = 2e-4;
+    let h = 5e-4;
     let (mut x, mut v) = (0.0f64, 1.0f64);
-    for _ in 0..200_000 {
+    for _ in 0..80_000 {
         let (k1x, k1v) = (v, accel(x, v));
         let (k2x, k2v) = (
             v + 0.5 * h * k1v,

@@ -65,6 +65,7 @@ pub struct NarrowScratch {
     pts_b: Vec<DVec3>,
     plane_b: Vec<f64>,
     feat_a: Vec<Option<Feature>>,
+    near_b: Vec<u32>,
 }
 
 /// Effective radius of a vertex contact: the vertex's own dilation sphere, or the other
@@ -162,6 +163,7 @@ pub fn body_contacts(
         pts_b,
         plane_b,
         feat_a,
+        near_b,
     } = scratch;
     pts.clear();
     pts.extend(a.vertices().iter().map(|v| rab * *v + tab));
@@ -176,6 +178,14 @@ pub fn body_contacts(
         plane_b.extend(a.faces().iter().map(|f| f.normal.dot(*p) - f.offset));
     }
 
+    // Separating face planes: all of a beyond one face of b (or all of b beyond one face
+    // of a) by the range means no contact at all.
+    let separated = |pl: &[f64], n_pts: usize, n_faces: usize| {
+        (0..n_faces).any(|f| (0..n_pts).all(|i| pl[i * n_faces + f] >= range))
+    };
+    if separated(plane, na, fb) || separated(plane_b, nb, fa) {
+        return;
+    }
     // Vertices of a against b's core (in b's frame).
     feat_a.clear();
     feat_a.resize(na, None);
@@ -218,7 +228,8 @@ pub fn body_contacts(
             });
         }
     }
-    // Edge pairs (in b's frame).
+    // Edge pairs (in b's frame). An edge with both ends beyond range of one face plane of
+    // the other core cannot touch it.
     let far = |pl: &[f64], n_faces: usize, v0: u32, v1: u32| -> bool {
         let (s0, s1) = (
             &pl[v0 as usize * n_faces..(v0 as usize + 1) * n_faces],
@@ -226,16 +237,25 @@ pub fn body_contacts(
         );
         s0.iter().zip(s1).any(|(x, y)| *x >= range && *y >= range)
     };
+    near_b.clear();
+    near_b.extend(
+        b.edges()
+            .iter()
+            .enumerate()
+            .filter(|(_, e)| !far(plane_b, fa, e.v[0], e.v[1]))
+            .map(|(k, _)| k as u32),
+    );
+    if near_b.is_empty() {
+        return;
+    }
     for (ea, edge_a) in a.edges().iter().enumerate() {
         if far(plane, fb, edge_a.v[0], edge_a.v[1]) {
             continue;
         }
         let (p1, q1) = (pts[edge_a.v[0] as usize], pts[edge_a.v[1] as usize]);
         let ta = [rab * edge_a.into_face[0], rab * edge_a.into_face[1]];
-        for (eb, edge_b) in b.edges().iter().enumerate() {
-            if far(plane_b, fa, edge_b.v[0], edge_b.v[1]) {
-                continue;
-            }
+        for &eb in near_b.iter() {
+            let edge_b = &b.edges()[eb as usize];
             let (p2, q2) = (
                 b.vertices()[edge_b.v[0] as usize],
                 b.vertices()[edge_b.v[1] as usize],

@@ -47,7 +47,7 @@ pub use scenario::{
     FeedSpec, OutputSpec, Scenario, ShapeKind, WallSpec, build_world, feed_bodies, rock_body,
 };
 pub use wall::{Wall, WallMotion, WallPlacement};
-pub use world::{Bodies, DemConfig, Events, WallLoad, World, WorldState};
+pub use world::{Bodies, DemConfig, Events, PhaseTimes, WallLoad, World, WorldState};
 
 /// Errors of the DEM engine.
 #[derive(Debug, thiserror::Error)]

@@ -76,8 +76,9 @@ pub fn tetrahedra_bed(n: usize, cube_m: f64) -> Result<World, DemError> {
 }
 
 /// `n³` rigid icosahedral rocks (20 faces, randomly stretched up to 1.3 and rotated) of
-/// size `size_m` on a touching lattice in an open box under gravity, r = 0.5 mm, rock
-/// properties, dt = dt_c.
+/// size `size_m` on a lattice in a box under gravity with random velocities of up to
+/// 1 m/s per component (an agitated bed: after a few thousand steps most rocks are in
+/// collision), r = 0.5 mm, rock properties, dt = dt_c.
 ///
 /// # Errors
 /// Construction errors.
@@ -116,9 +117,50 @@ pub fn hull_bed(n: usize, size_m: f64, seed: u64) -> Result<World, DemError> {
     let walls = [WallSpec::Box {
         name: "box".into(),
         min_m: DVec3::splat(-1e-5),
-        max_m: DVec3::new(side + 1e-5, side + 1e-5, 2.0 * side),
-        open_top: true,
+        max_m: DVec3::splat(side + 1e-5),
+        open_top: false,
         motion: WallMotion::Fixed,
     }];
     stable(bench_config(1e-7), &walls, &bodies)
+}
+
+/// Throughput of `steps` steps of `world` on `backend`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Throughput {
+    /// Bodies (elements or rocks) in the world.
+    pub bodies: usize,
+    /// Steps timed.
+    pub steps: u64,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+    /// bodies × steps / seconds.
+    pub element_steps_per_s: f64,
+    /// Where the time went.
+    pub phases: crate::PhaseTimes,
+    /// Live feature contacts at the end (body-body, body-wall).
+    pub contacts: (usize, usize),
+}
+
+/// Advances `world` by `steps` steps and measures the throughput.
+///
+/// # Errors
+/// Whatever the steps report.
+pub fn measure(
+    world: &mut World,
+    backend: &mut dyn crate::Backend,
+    steps: u64,
+) -> Result<Throughput, DemError> {
+    world.reset_phase_times();
+    let t = std::time::Instant::now();
+    backend.advance(world, steps)?;
+    let seconds = t.elapsed().as_secs_f64();
+    let bodies = world.bodies().len();
+    Ok(Throughput {
+        bodies,
+        steps,
+        seconds,
+        element_steps_per_s: bodies as f64 * steps as f64 / seconds,
+        phases: world.phase_times(),
+        contacts: world.contact_counts(),
+    })
 }

@@ -132,6 +132,24 @@ pub struct Events {
     pub rebuilds: u64,
 }
 
+/// Wall-clock time spent in each phase of the step (not part of the state: timings are
+/// not deterministic).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PhaseTimes {
+    /// Kicks, drift, NaN/domain checks, angular velocities (s).
+    pub integrate_s: f64,
+    /// Verlet check and broad-phase rebuilds (s).
+    pub broad_phase_s: f64,
+    /// Body-body narrow phase and laws (s).
+    pub body_contacts_s: f64,
+    /// Body-wall narrow phase and laws (s).
+    pub wall_contacts_s: f64,
+    /// Sequential reduction of pair forces and histories (s).
+    pub reduce_s: f64,
+    /// Steps timed.
+    pub steps: u64,
+}
+
 /// The dynamic, checkpointed part of the world.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct WorldState {
@@ -183,6 +201,7 @@ pub struct World {
     omega: Vec<DVec3>,
     skin_m: f64,
     time_step_warning: Option<(f64, f64)>,
+    times: PhaseTimes,
 }
 
 /// Pairs per parallel task: fixed, so results never depend on the thread count.
@@ -252,6 +271,7 @@ impl World {
             omega: Vec::new(),
             skin_m: 0.0,
             time_step_warning: None,
+            times: PhaseTimes::default(),
         };
         world.pose_walls();
         world.add_bodies(bodies)?;
@@ -621,6 +641,7 @@ impl World {
             }
             out
         };
+        let t0 = std::time::Instant::now();
         let n_chunks = n_pairs.div_ceil(CHUNK);
         let chunks: Vec<ChunkOut> = match pool {
             Some(pool) => pool.install(|| {
@@ -686,6 +707,7 @@ impl World {
             }
             out
         };
+        let t1 = std::time::Instant::now();
         let n_wchunks = n_wp.div_ceil(CHUNK);
         let wchunks: Vec<ChunkOut> = match pool {
             Some(pool) => pool.install(|| {
@@ -700,6 +722,7 @@ impl World {
             }
         };
 
+        let t2 = std::time::Instant::now();
         // Deterministic reduction in pair order.
         let st = &mut self.state;
         st.bodies.force.iter_mut().for_each(|f| *f = DVec3::ZERO);
@@ -762,6 +785,9 @@ impl World {
         }
         st.wall_sample_steps += 1;
         st.triangle_steps += 1;
+        self.times.body_contacts_s += (t1 - t0).as_secs_f64();
+        self.times.wall_contacts_s += (t2 - t1).as_secs_f64();
+        self.times.reduce_s += t2.elapsed().as_secs_f64();
     }
 
     /// One velocity-Verlet step on the CPU (the reference backend's step).
@@ -771,6 +797,7 @@ impl World {
     pub fn step(&mut self, pool: &rayon::ThreadPool) -> Result<(), DemError> {
         let dt = self.config.time_step_s;
         let g = self.config.gravity_m_s2;
+        let t_start = std::time::Instant::now();
         {
             let b = &mut self.state.bodies;
             pool.install(|| {
@@ -803,6 +830,7 @@ impl World {
         self.pose_walls();
         self.check_bodies()?;
         self.omega = self.compute_omega();
+        let t_broad = std::time::Instant::now();
         let moved = {
             let b = &self.state.bodies;
             let body = max_displacement(&self.state.verlet_reference, &b.position);
@@ -817,7 +845,9 @@ impl World {
         if self.state.rebuild_pending || moved > 0.5 * self.skin_m {
             self.rebuild();
         }
+        let t_forces = std::time::Instant::now();
         self.compute_forces(Some(pool));
+        let t_kick = std::time::Instant::now();
         {
             let b = &mut self.state.bodies;
             pool.install(|| {
@@ -836,7 +866,21 @@ impl World {
             });
         }
         self.omega = self.compute_omega();
+        self.times.integrate_s +=
+            (t_broad - t_start).as_secs_f64() + t_kick.elapsed().as_secs_f64();
+        self.times.broad_phase_s += (t_forces - t_broad).as_secs_f64();
+        self.times.steps += 1;
         Ok(())
+    }
+
+    /// Time spent per phase since the world was built (or the last reset).
+    pub fn phase_times(&self) -> PhaseTimes {
+        self.times
+    }
+
+    /// Resets the phase timers.
+    pub fn reset_phase_times(&mut self) {
+        self.times = PhaseTimes::default();
     }
 
     /// NaN guard and domain check: a body whose centre left the domain is deactivated

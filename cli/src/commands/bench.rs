@@ -1,0 +1,60 @@
+//! `krossa bench`: element-steps per second of the CPU backend on the benchmark beds
+//! (a dense bed of loose tetrahedral elements, a bed of rigid icosahedral hulls) for
+//! each requested thread count, with the time per phase of the step.
+
+use anyhow::Result;
+use krossa_dem::{CpuBackend, World, scenes};
+
+/// Arguments of `krossa bench`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct BenchArgs {
+    /// Thread counts to measure.
+    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    pub threads: Vec<usize>,
+    /// Cubes per side of the tetrahedra bed (6 n³ elements; 15 → 20,250).
+    #[arg(long, default_value_t = 15)]
+    pub cubes: usize,
+    /// Rocks per side of the hull bed (n³; 8 → 512).
+    #[arg(long, default_value_t = 8)]
+    pub hulls: usize,
+    /// Steps timed per measurement.
+    #[arg(long, default_value_t = 20)]
+    pub steps: u64,
+}
+
+fn report(name: &str, threads: usize, world: &World, t: &scenes::Throughput) {
+    let p = t.phases;
+    let per = |s: f64| 1e3 * s / p.steps.max(1) as f64;
+    println!(
+        "{name:<22} threads {threads}  bodies {:>6}  {:>10.3e} element-steps/s  \
+         ms/step: integrate {:.2}, broad {:.2}, body contacts {:.2}, wall contacts {:.2}, \
+         reduce {:.2}  (contacts {} + {}, candidate pairs {}, dt {:.2e} s)",
+        t.bodies,
+        t.element_steps_per_s,
+        per(p.integrate_s),
+        per(p.broad_phase_s),
+        per(p.body_contacts_s),
+        per(p.wall_contacts_s),
+        per(p.reduce_s),
+        t.contacts.0,
+        t.contacts.1,
+        world.state().pairs.pairs.len(),
+        world.config().time_step_s,
+    );
+}
+
+/// Runs `krossa bench`.
+pub fn run(args: &BenchArgs) -> Result<()> {
+    for &threads in &args.threads {
+        let mut cpu = CpuBackend::new(threads)?;
+        let mut bed = scenes::tetrahedra_bed(args.cubes, 0.01)?;
+        scenes::measure(&mut bed, &mut cpu, 2)?;
+        let t = scenes::measure(&mut bed, &mut cpu, args.steps)?;
+        report("tetrahedra bed", cpu.threads(), &bed, &t);
+        let mut bed = scenes::hull_bed(args.hulls, 0.03, 1)?;
+        scenes::measure(&mut bed, &mut cpu, 3000)?;
+        let t = scenes::measure(&mut bed, &mut cpu, 50 * args.steps)?;
+        report("icosahedra bed", cpu.threads(), &bed, &t);
+    }
+    Ok(())
+}
