@@ -267,7 +267,7 @@ pub fn body_contacts(
             let overlap = range - d;
             let pa_w = pose_b.position + rot_b * pa;
             out.push(FeatureContact {
-                key: feature_key(KIND_EDGE_EDGE, ea as u32, eb as u32),
+                key: feature_key(KIND_EDGE_EDGE, ea as u32, eb),
                 point: pa_w + normal * (r_a - 0.5 * overlap),
                 normal,
                 core_distance: d,

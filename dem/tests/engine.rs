@@ -264,3 +264,26 @@ fn nan_state_is_an_error() {
     assert!((p.length() - p0.length()).abs() < 1e-12);
     assert!((pl.rotation.angle_between(DQuat::IDENTITY) - 0.6).abs() < 1e-12);
 }
+
+/// The shipped example scenarios parse and build (walls, feeds without overlap, a time
+/// step within the guard).
+#[test]
+fn example_scenarios_build() {
+    for name in ["rocks_in_box.toml", "rotating_drum.toml"] {
+        let path = format!("{}/scenarios/{name}", env!("CARGO_MANIFEST_DIR"));
+        let text = std::fs::read_to_string(&path).unwrap();
+        let s = Scenario::from_toml(&text).unwrap_or_else(|e| panic!("{path}: {e}"));
+        let w = build_world(&s).unwrap_or_else(|e| panic!("{path}: {e}"));
+        assert!(w.bodies().len() >= 50, "{path}");
+        assert_eq!(w.time_step_warning(), None, "{path}");
+    }
+}
+
+/// A bad scenario names what is wrong (unknown key, with its line).
+#[test]
+fn bad_scenario_is_explained() {
+    let err =
+        Scenario::from_toml("duration_s = 1.0\ndilation_radius_m = 1e-3\nbogus = 3\n").unwrap_err();
+    let msg = err.to_string();
+    assert!(msg.contains("bogus") && msg.contains("line 3"), "{msg}");
+}
