@@ -169,6 +169,8 @@ pub struct WorldState {
     pub wall_pair_triangles: Vec<u32>,
     /// Body positions at the last rebuild.
     pub verlet_reference: Vec<DVec3>,
+    /// Body orientations at the last rebuild.
+    pub verlet_reference_rotation: Vec<DQuat>,
     /// Wall vertex positions at the last rebuild.
     pub wall_reference: Vec<Vec<DVec3>>,
     /// Force a rebuild at the next step.
@@ -301,7 +303,7 @@ impl World {
         self.update_skin();
         self.check_time_step()?;
         self.omega = self.compute_omega();
-        self.rebuild();
+        self.rebuild(None);
         self.check_overlaps(first)?;
         self.compute_forces(None);
         Ok(range)
@@ -346,6 +348,7 @@ impl World {
         b.force.push(DVec3::ZERO);
         b.torque.push(DVec3::ZERO);
         self.state.verlet_reference.push(init.center_of_mass_m);
+        self.state.verlet_reference_rotation.push(q);
         self.state.rebuild_pending = true;
         Ok(())
     }
@@ -481,18 +484,34 @@ impl World {
         scratch: &mut NarrowScratch,
         out: &mut Vec<FeatureContact>,
     ) {
+        self.pair_contacts_within(i, j, 0.0, scratch, out);
+    }
+
+    /// Contacts of pair (i, j) with both dilation radii inflated by `extra_m`.
+    fn pair_contacts_within(
+        &self,
+        i: usize,
+        j: usize,
+        extra_m: f64,
+        scratch: &mut NarrowScratch,
+        out: &mut Vec<FeatureContact>,
+    ) {
         let b = &self.state.bodies;
-        let reach = b.core_radius_m[i] + b.dilation_m[i] + b.core_radius_m[j] + b.dilation_m[j];
+        let reach = b.core_radius_m[i]
+            + b.dilation_m[i]
+            + b.core_radius_m[j]
+            + b.dilation_m[j]
+            + 2.0 * extra_m;
         if (b.position[j] - b.position[i]).length_squared() >= reach * reach {
             return;
         }
         body_contacts(
             &b.shapes[b.shape[i] as usize],
             &self.pose(i),
-            b.dilation_m[i],
+            b.dilation_m[i] + extra_m,
             &b.shapes[b.shape[j] as usize],
             &self.pose(j),
-            b.dilation_m[j],
+            b.dilation_m[j] + extra_m,
             scratch,
             out,
         );
@@ -544,7 +563,11 @@ impl World {
             .collect()
     }
 
-    fn rebuild(&mut self) {
+    /// Rebuilds the candidate lists: sphere pairs from the cell grid, then kept only where
+    /// the dilated cores are closer than the skin (the narrow phase with both radii grown
+    /// by half the skin), so the per-step list holds near pairs only. It stays valid until
+    /// some core point has moved more than half the skin (translation plus rotation).
+    fn rebuild(&mut self, pool: Option<&rayon::ThreadPool>) {
         let b = &self.state.bodies;
         let radii: Vec<f64> = (0..b.len())
             .map(|i| b.core_radius_m[i] + b.dilation_m[i])
@@ -554,6 +577,31 @@ impl World {
         if !self.state.excluded.is_empty() {
             pairs.retain(|p| self.state.excluded.binary_search(p).is_err());
         }
+        let half_skin = 0.5 * self.skin_m;
+        let near = |chunk: &[[u32; 2]], s: &mut (NarrowScratch, Vec<FeatureContact>)| {
+            chunk
+                .iter()
+                .filter(|&&[i, j]| {
+                    s.1.clear();
+                    self.pair_contacts_within(i as usize, j as usize, half_skin, &mut s.0, &mut s.1);
+                    !s.1.is_empty()
+                })
+                .copied()
+                .collect::<Vec<_>>()
+        };
+        let kept: Vec<Vec<[u32; 2]>> = match pool {
+            Some(pool) => pool.install(|| {
+                pairs
+                    .par_chunks(4 * CHUNK)
+                    .map_init(Default::default, |s, c| near(c, s))
+                    .collect()
+            }),
+            None => {
+                let mut s = Default::default();
+                pairs.chunks(4 * CHUNK).map(|c| near(c, &mut s)).collect()
+            }
+        };
+        let pairs: Vec<[u32; 2]> = kept.into_iter().flatten().collect();
         self.state.pairs.rebuild(pairs);
         let mut triples: Vec<(u32, u32, u32)> = Vec::new();
         let mut tmp = Vec::new();
@@ -588,6 +636,7 @@ impl World {
         self.state.wall_pair_triangle_ranges = ranges;
         self.state.wall_pair_triangles = tris;
         self.state.verlet_reference = b.position.clone();
+        self.state.verlet_reference_rotation = b.rotation.clone();
         self.state.wall_reference = self.posed.iter().map(|p| p.vertices.clone()).collect();
         self.state.rebuild_pending = false;
         self.state.events.rebuilds += 1;
@@ -833,7 +882,17 @@ impl World {
         let t_broad = std::time::Instant::now();
         let moved = {
             let b = &self.state.bodies;
-            let body = max_displacement(&self.state.verlet_reference, &b.position);
+            // A core point moves by at most |Δx| + θ ρ (θ the rotation angle since the
+            // rebuild, ρ the core radius).
+            let body = (0..b.len())
+                .filter(|&i| b.active[i])
+                .map(|i| {
+                    let d = (b.position[i] - self.state.verlet_reference[i]).length()
+                        + b.rotation[i].angle_between(self.state.verlet_reference_rotation[i])
+                            * b.core_radius_m[i];
+                    if d.is_finite() { d } else { f64::INFINITY }
+                })
+                .fold(0.0, f64::max);
             let wall = self
                 .posed
                 .iter()
@@ -843,7 +902,7 @@ impl World {
             body + wall
         };
         if self.state.rebuild_pending || moved > 0.5 * self.skin_m {
-            self.rebuild();
+            self.rebuild(Some(pool));
         }
         let t_forces = std::time::Instant::now();
         self.compute_forces(Some(pool));
