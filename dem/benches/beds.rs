@@ -5,7 +5,7 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use krossa_dem::{Backend, CpuBackend, World, scenes};
 
-fn bench_world(c: &mut Criterion, name: &str, make: &dyn Fn() -> World, warm_steps: u64) {
+fn bench_world(c: &mut Criterion, name: &str, make: &dyn Fn() -> World, settle_s: f64) {
     let mut group = c.benchmark_group(name);
     group.sample_size(10);
     group.measurement_time(std::time::Duration::from_secs(8));
@@ -13,7 +13,7 @@ fn bench_world(c: &mut Criterion, name: &str, make: &dyn Fn() -> World, warm_ste
     for threads in [1usize, 2] {
         let mut world = make();
         let mut cpu = CpuBackend::new(threads).expect("thread pool");
-        cpu.advance(&mut world, warm_steps).expect("warm-up steps");
+        scenes::settle(&mut world, &mut cpu, settle_s).expect("settling steps");
         let n = world.bodies().len() as u64;
         group.throughput(Throughput::Elements(n));
         group.bench_function(format!("{threads}_threads"), |b| {

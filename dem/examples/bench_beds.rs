@@ -21,7 +21,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             bed.state().pairs.pairs.len()
         );
         let mut bed = scenes::hull_bed(hulls, 0.03, 1)?;
-        scenes::measure(&mut bed, &mut cpu, 3000)?;
+        scenes::settle(&mut bed, &mut cpu, 0.1)?;
         let t = scenes::measure(&mut bed, &mut cpu, steps)?;
         println!(
             "hull bed, {threads} thread(s): {t:?}, dt {:e} s",

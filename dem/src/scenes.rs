@@ -76,9 +76,9 @@ pub fn tetrahedra_bed(n: usize, cube_m: f64) -> Result<World, DemError> {
 }
 
 /// `n³` rigid icosahedral rocks (20 faces, randomly stretched up to 1.3 and rotated) of
-/// size `size_m` on a lattice in a box under gravity with random velocities of up to
-/// 1 m/s per component (an agitated bed: after a few thousand steps most rocks are in
-/// collision), r = 0.5 mm, rock properties, dt = dt_c.
+/// size `size_m` on a lattice in a closed box, falling at 0.5 m/s under gravity (run it
+/// for ~0.1 s, see [`settle`], and the bed is compacted onto the floor), r = 0.5 mm,
+/// rock properties, dt = dt_c.
 ///
 /// # Errors
 /// Construction errors.
@@ -163,4 +163,17 @@ pub fn measure(
         phases: world.phase_times(),
         contacts: world.contact_counts(),
     })
+}
+
+/// Advances `world` by `seconds` of simulated time (e.g. to compact a bed before timing).
+///
+/// # Errors
+/// Whatever the steps report.
+pub fn settle(
+    world: &mut World,
+    backend: &mut dyn crate::Backend,
+    seconds: f64,
+) -> Result<(), DemError> {
+    let steps = (seconds / world.config().time_step_s).round() as u64;
+    backend.advance(world, steps)
 }

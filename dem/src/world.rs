@@ -583,7 +583,9 @@ impl World {
                 .iter()
                 .filter(|&&[i, j]| {
                     s.1.clear();
-                    self.pair_contacts_within(i as usize, j as usize, half_skin, &mut s.0, &mut s.1);
+                    self.pair_contacts_within(
+                        i as usize, j as usize, half_skin, &mut s.0, &mut s.1,
+                    );
                     !s.1.is_empty()
                 })
                 .copied()

@@ -52,7 +52,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         let t = scenes::measure(&mut bed, &mut cpu, args.steps)?;
         report("tetrahedra bed", cpu.threads(), &bed, &t);
         let mut bed = scenes::hull_bed(args.hulls, 0.03, 1)?;
-        scenes::measure(&mut bed, &mut cpu, 3000)?;
+        scenes::settle(&mut bed, &mut cpu, 0.1)?;
         let t = scenes::measure(&mut bed, &mut cpu, 50 * args.steps)?;
         report("icosahedra bed", cpu.threads(), &bed, &t);
     }
