@@ -30,13 +30,13 @@ fn beds(c: &mut Criterion) {
         c,
         "tetrahedra_bed_20250",
         &|| scenes::tetrahedra_bed(15, 0.01).expect("bed"),
-        20,
+        1e-6,
     );
     bench_world(
         c,
         "icosahedra_bed_512",
         &|| scenes::hull_bed(8, 0.03, 1).expect("bed"),
-        200,
+        0.1,
     );
 }
 
