@@ -9,8 +9,11 @@
 //! 2. drift x += v dt and the free rotation by the symplectic splitting x·y·z·y·x of
 //!    Dullweber-Leimkuhler-McLachlan (world angular momentum conserved exactly);
 //! 3. walls move to t + dt; NaN guard; bodies outside the domain are deactivated and
-//!    counted; the broad phase is rebuilt when any body plus any wall vertex moved more
-//!    than half the Verlet skin;
+//!    counted; the candidate list is rebuilt when some core point (|Δx| + θρ for a body
+//!    turned by θ, core radius ρ) plus some wall vertex moved more than half the Verlet
+//!    skin since the last rebuild. A rebuild takes the cell-grid sphere pairs and keeps
+//!    those whose dilated cores are within the skin (the narrow phase with radii grown by
+//!    half the skin), so each step only visits near pairs;
 //! 4. contact forces from `krossa-contact` (parallel over fixed chunks of pairs);
 //! 5. half kick with the new forces.
 //!
