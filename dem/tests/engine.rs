@@ -287,3 +287,26 @@ fn bad_scenario_is_explained() {
     let msg = err.to_string();
     assert!(msg.contains("bogus") && msg.contains("line 3"), "{msg}");
 }
+
+/// Excluded pairs (bonded elements) have no contact; including them again restores it.
+#[test]
+fn excluded_pairs_do_not_touch() {
+    let a = box_body(DVec3::splat(0.01), DVec3::ZERO, 2700.0, 5e-4);
+    // Faces 0.9 mm apart: dilated shells overlap by 0.1 mm (< tolerance 0.125 mm).
+    let b = box_body(
+        DVec3::splat(0.01),
+        DVec3::new(0.0209, 0.0, 0.0),
+        2700.0,
+        5e-4,
+    );
+    let mut w = World::new(free_config(1e-8), vec![], vec![a, b]).unwrap();
+    assert!(w.contact_counts().0 > 0);
+    w.exclude_pair(1, 0);
+    run(&mut w, 1);
+    assert_eq!(w.contact_counts().0, 0);
+    assert_eq!(w.bodies().force[0], DVec3::ZERO);
+    w.include_pair(0, 1);
+    run(&mut w, 1);
+    assert!(w.contact_counts().0 > 0);
+    assert!(w.bodies().force[0].x < 0.0, "a is pushed away from b");
+}
