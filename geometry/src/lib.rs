@@ -17,14 +17,18 @@
 mod adjacency;
 mod dilation;
 mod error;
+mod hull;
 mod mass;
+mod predicates;
 mod types;
 
 pub use adjacency::{BoundaryFace, FaceAdjacency, SharedFace, face_adjacency};
 pub use dilation::{DilatedElement, dilate, dilate_tet, tet_incentre};
 pub use error::{GeometryError, Result};
+pub use hull::convex_hull;
 pub use mass::{
     MassProperties, PrincipalInertia, polyhedron_mass_properties, principal_of,
     tetrahedron_mass_properties,
 };
+pub use predicates::{insphere, orient3d};
 pub use types::{ConvexPolyhedron, Point, TetMesh, TriMesh, signed_tet_volume};
