@@ -15,11 +15,15 @@
 //! **Invariant:** [`ConvexPolyhedron`] faces are outward (counter-clockwise seen from outside).
 
 mod adjacency;
+mod delaunay;
 mod dilation;
 mod error;
 mod hull;
+mod improve;
 mod mass;
+mod mesher;
 mod predicates;
+mod rock;
 mod types;
 
 pub use adjacency::{BoundaryFace, FaceAdjacency, SharedFace, face_adjacency};
@@ -30,5 +34,10 @@ pub use mass::{
     MassProperties, PrincipalInertia, polyhedron_mass_properties, principal_of,
     tetrahedron_mass_properties,
 };
+pub use mesher::{
+    MeshOptions, MeshQuality, circumradius, equivalent_diameter, mesh_convex, mesh_quality,
+    radius_ratio,
+};
 pub use predicates::{insphere, orient3d};
+pub use rock::{RockShape, SizeDistribution, generate_rock};
 pub use types::{ConvexPolyhedron, Point, TetMesh, TriMesh, signed_tet_volume};

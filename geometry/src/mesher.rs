@@ -1,0 +1,354 @@
+//! Tetrahedral meshing of a convex polyhedron to a relative element size.
+//!
+//! **Relative element size** (PHYSICS.md, our reading): `l_e = mean_e d_e / D`, `D` the
+//! rock's equivalent-sphere diameter and `d_e` the equivalent-sphere diameter of the
+//! *regular* tetrahedron with element e's mean edge length `h̄_e`:
+//! `d_e = (6 V_reg(h̄_e) / π)^{1/3} = h̄_e / (π √2)^{1/3} ≈ 0.608 h̄_e`. For regular
+//! elements this is the volume-equivalent diameter, so a volume count gives
+//! `N ≈ l_e^{-3}` (94 at 0.22); real elements hold less volume than the regular one of
+//! the same edges, which raises N (the paper's 123 at 0.22). Why not the elements' own
+//! volume-equivalent diameters: by Jensen's inequality their mean is ≤ `N^{-1/3} D`, so
+//! size spread would *lower* N at a given l_e (≈ 70 at 0.22), contradicting the paper's
+//! count; [`MeshQuality::mean_relative_volume_diameter`] reports that figure too.
+//!
+//! **Method.** Points = the hull vertices + a body-centred-cubic (BCC) lattice of interior
+//! points at cube side `a = k_a l_e D` (BCC's Delaunay cells are well-shaped
+//! disphenoids), offset by a seeded random shift, with lattice points closer than
+//! `0.3 a` to a hull face plane dropped. Bowyer-Watson with exact predicates
+//! ([`crate::delaunay`]) tetrahedralises them; since the domain is convex and every point
+//! is inside or on the hull, the Delaunay tetrahedra fill the hull exactly. **Sliver
+//! repair:** while an element has radius ratio below the target, its interior (lattice)
+//! corners are removed and the set is retriangulated (at most a few rounds); slivers
+//! spanned by four hull vertices cannot be repaired this way and are reported in the
+//! quality figures. The spacing factor `k_a` is a constant calibrated on generated rocks
+//! so that the median measured l_e matches the target (the surface, fixed by the hull
+//! vertices, makes the figure vary from rock to rock; it is reported per mesh).
+//!
+//! **Radius ratio** `ρ = 3 r_in / R_circ` (1 for the regular tetrahedron, 0 for a flat one).
+//!
+//! **Invariant:** no inverted or flat element (exact orientation); the element volumes
+//! sum to the hull volume (checked to 1e-9 relative, else an error).
+
+use std::f64::consts::PI;
+
+use crate::delaunay::delaunay;
+use crate::dilation::tet_incentre;
+use crate::error::{GeometryError, Result};
+use crate::improve::improve_by_flips;
+use crate::mass::polyhedron_mass_properties;
+use crate::predicates::orient3d;
+use crate::types::{ConvexPolyhedron, Point, TetMesh, cross, dot, norm, signed_tet_volume, sub};
+
+/// Options of [`mesh_convex`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeshOptions {
+    /// Target relative element size l_e, in (0, 1).
+    pub relative_element_size: f64,
+    /// Radius ratio below which the sliver repair acts.
+    pub min_radius_ratio: f64,
+    /// Seed of the lattice offset.
+    pub seed: u64,
+}
+
+impl Default for MeshOptions {
+    fn default() -> Self {
+        MeshOptions {
+            relative_element_size: 0.22,
+            min_radius_ratio: 0.15,
+            seed: 0,
+        }
+    }
+}
+
+/// Quality figures of a tetrahedral mesh of a hull.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct MeshQuality {
+    /// Number of elements.
+    pub elements: usize,
+    /// Number of nodes.
+    pub nodes: usize,
+    /// Sum of element volumes, m³.
+    pub volume_m3: f64,
+    /// Volume of the hull that was meshed, m³.
+    pub hull_volume_m3: f64,
+    /// |volume − hull volume| / hull volume.
+    pub relative_volume_error: f64,
+    /// Smallest radius ratio 3 r_in / R_circ over the elements.
+    pub min_radius_ratio: f64,
+    /// Mean radius ratio.
+    pub mean_radius_ratio: f64,
+    /// Mean over elements of d_e / D, d_e from the mean edge length (module docs): l_e.
+    pub mean_relative_element_size: f64,
+    /// Mean over elements of (6 V_e / π)^{1/3} / D (volume-equivalent diameters).
+    pub mean_relative_volume_diameter: f64,
+}
+
+/// Circumradius of a tetrahedron.
+pub fn circumradius(p: &[Point; 4]) -> f64 {
+    let a = sub(p[1], p[0]);
+    let b = sub(p[2], p[0]);
+    let c = sub(p[3], p[0]);
+    let num = [0, 1, 2].map(|k| {
+        dot(a, a) * cross(b, c)[k] + dot(b, b) * cross(c, a)[k] + dot(c, c) * cross(a, b)[k]
+    });
+    let den = 2.0 * dot(a, cross(b, c));
+    norm(num) / den.abs()
+}
+
+/// Radius ratio `3 r_in / R_circ` (1 regular, 0 flat).
+pub fn radius_ratio(p: &[Point; 4]) -> f64 {
+    let (_, r) = tet_incentre(p);
+    let rr = 3.0 * r / circumradius(p);
+    if rr.is_finite() { rr } else { 0.0 }
+}
+
+/// Equivalent-sphere diameter `(6 V / π)^{1/3}`.
+pub fn equivalent_diameter(volume_m3: f64) -> f64 {
+    (6.0 * volume_m3 / PI).cbrt()
+}
+
+/// Quality figures of `mesh` against a hull volume.
+pub fn mesh_quality(mesh: &TetMesh, hull_volume_m3: f64) -> MeshQuality {
+    let d_rock = equivalent_diameter(hull_volume_m3);
+    let mut volume = 0.0;
+    let mut min_rr = f64::INFINITY;
+    let mut sum_rr = 0.0;
+    let mut sum_size = 0.0;
+    let mut sum_edge = 0.0;
+    for t in 0..mesh.tets.len() {
+        let p = mesh.tet_points(t);
+        let mut edges = 0.0;
+        for (i, j) in [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)] {
+            edges += norm(sub(p[i], p[j]));
+        }
+        sum_edge += edges / 6.0 * REGULAR_EDGE_TO_DIAMETER / d_rock;
+        let v = signed_tet_volume(p[0], p[1], p[2], p[3]);
+        volume += v;
+        let rr = radius_ratio(&p);
+        min_rr = min_rr.min(rr);
+        sum_rr += rr;
+        sum_size += equivalent_diameter(v.max(0.0)) / d_rock;
+    }
+    let n = mesh.tets.len().max(1) as f64;
+    MeshQuality {
+        elements: mesh.tets.len(),
+        nodes: mesh.nodes.len(),
+        volume_m3: volume,
+        hull_volume_m3,
+        relative_volume_error: (volume - hull_volume_m3).abs() / hull_volume_m3,
+        min_radius_ratio: if mesh.tets.is_empty() { 0.0 } else { min_rr },
+        mean_radius_ratio: sum_rr / n,
+        mean_relative_element_size: sum_edge / n,
+        mean_relative_volume_diameter: sum_size / n,
+    }
+}
+
+/// `(1 / (π √2))^{1/3}`: equivalent-sphere diameter of the regular tetrahedron of unit edge.
+const REGULAR_EDGE_TO_DIAMETER: f64 = 0.608_291_446_7;
+
+/// Lattice side per (l_e D): calibrated on generated rocks so that the mean relative size
+/// comes out near l_e before the one-step correction.
+const LATTICE_FACTOR: f64 = 1.2;
+
+fn splitmix(state: &mut u64) -> f64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    (z >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// Unit outward planes `(n, d)` of the hull faces, `n·x ≤ d` inside.
+fn planes(hull: &ConvexPolyhedron) -> Vec<(Point, f64)> {
+    hull.faces
+        .iter()
+        .filter_map(|f| {
+            let [a, b, c] = f.map(|i| hull.vertices[i as usize]);
+            let n = cross(sub(b, a), sub(c, a));
+            let l = norm(n);
+            (l > 0.0).then(|| {
+                let n = [n[0] / l, n[1] / l, n[2] / l];
+                (n, dot(n, a))
+            })
+        })
+        .collect()
+}
+
+fn lattice_points(
+    hull: &ConvexPolyhedron,
+    planes: &[(Point, f64)],
+    a: f64,
+    seed: u64,
+) -> Vec<Point> {
+    let mut lo = [f64::MAX; 3];
+    let mut hi = [f64::MIN; 3];
+    for p in &hull.vertices {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let mut state = seed;
+    let offset = [
+        splitmix(&mut state) * a,
+        splitmix(&mut state) * a,
+        splitmix(&mut state) * a,
+    ];
+    let margin = 0.3 * a;
+    let count = |k: usize| ((hi[k] - lo[k]) / a).ceil() as i64 + 1;
+    let mut out = Vec::new();
+    for i in -1..=count(0) {
+        for j in -1..=count(1) {
+            for k in -1..=count(2) {
+                for half in [0.0, 0.5] {
+                    let p = [
+                        lo[0] + offset[0] + (i as f64 + half) * a,
+                        lo[1] + offset[1] + (j as f64 + half) * a,
+                        lo[2] + offset[2] + (k as f64 + half) * a,
+                    ];
+                    if planes.iter().all(|&(n, d)| d - dot(n, p) >= margin) {
+                        out.push(p);
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// One point under each hull facet: at its centroid moved inward by a depth of
+/// `clamp(facet size, 0.25 a, 0.5 a)`, kept when at least `0.2 a` from every other plane
+/// and `0.5 a` from the points already kept. Points right beneath the surface keep
+/// flat tetrahedra of four hull vertices out of the Delaunay mesh (their huge
+/// circumspheres, centred inside the convex rock, contain these points).
+fn facet_points(hull: &ConvexPolyhedron, planes: &[(Point, f64)], a: f64) -> Vec<Point> {
+    let mut out: Vec<Point> = Vec::new();
+    for f in &hull.faces {
+        let [p, q, r] = f.map(|i| hull.vertices[i as usize]);
+        let n = cross(sub(q, p), sub(r, p));
+        let area2 = norm(n);
+        if area2 == 0.0 {
+            continue;
+        }
+        let n = [n[0] / area2, n[1] / area2, n[2] / area2];
+        let size = (0.5 * area2).sqrt();
+        let depth = size.clamp(0.25 * a, 0.5 * a);
+        let c = [0, 1, 2].map(|k| (p[k] + q[k] + r[k]) / 3.0 - depth * n[k]);
+        let inside = planes.iter().all(|&(m, d)| d - dot(m, c) >= 0.2 * a);
+        if inside
+            && out
+                .iter()
+                .all(|x| dot(sub(c, *x), sub(c, *x)) >= 0.25 * a * a)
+        {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// Tetrahedral mesh of a convex polyhedron (see the module docs for the method).
+///
+/// Errors: `relative_element_size` outside (0, 1), a degenerate hull, or an internal
+/// failure (volume mismatch), each named.
+pub fn mesh_convex(
+    hull: &ConvexPolyhedron,
+    options: &MeshOptions,
+) -> Result<(TetMesh, MeshQuality)> {
+    let le = options.relative_element_size;
+    if !(le > 0.0 && le < 1.0) {
+        return Err(GeometryError::InvalidParameter {
+            name: "relative_element_size",
+            value: le,
+            expected: "a relative element size strictly between 0 and 1",
+        });
+    }
+    let hull_volume = polyhedron_mass_properties(&hull.vertices, &hull.faces)?.volume_m3;
+    let d_rock = equivalent_diameter(hull_volume);
+    let planes = planes(hull);
+    let a = LATTICE_FACTOR * le * d_rock;
+    let mut interior = facet_points(hull, &planes, a);
+    let lattice = lattice_points(hull, &planes, a, options.seed);
+    let min_gap2 = (0.5 * a) * (0.5 * a);
+    for p in lattice {
+        if interior
+            .iter()
+            .all(|q| dot(sub(p, *q), sub(p, *q)) >= min_gap2)
+        {
+            interior.push(p);
+        }
+    }
+    let mesh = mesh_points(hull, interior, options)?;
+    let q = mesh_quality(&mesh, hull_volume);
+    if q.relative_volume_error > 1e-9 {
+        return Err(GeometryError::Meshing(format!(
+            "element volumes sum to {:e} m^3 but the hull has {:e} m^3",
+            q.volume_m3, hull_volume
+        )));
+    }
+    Ok((mesh, q))
+}
+
+fn mesh_points(
+    hull: &ConvexPolyhedron,
+    mut interior: Vec<Point>,
+    options: &MeshOptions,
+) -> Result<TetMesh> {
+    let nh = hull.vertices.len();
+    let mut rounds = 0;
+    loop {
+        let mut points = hull.vertices.clone();
+        points.extend_from_slice(&interior);
+        let tets = delaunay(&points, options.seed)
+            .ok_or_else(|| GeometryError::Meshing("Delaunay insertion failed".into()))?;
+        // Sliver repair: drop interior corners of bad elements.
+        let mut drop = vec![false; interior.len()];
+        let mut any = false;
+        for t in &tets {
+            let p = t.map(|v| points[v as usize]);
+            if radius_ratio(&p) < options.min_radius_ratio {
+                for &v in t {
+                    if v as usize >= nh {
+                        drop[v as usize - nh] = true;
+                        any = true;
+                    }
+                }
+            }
+        }
+        if !any || rounds >= 4 {
+            let mut tets = tets;
+            improve_by_flips(&points, &mut tets, options.min_radius_ratio, 20);
+            return finish(points, tets);
+        }
+        rounds += 1;
+        let mut k = 0;
+        interior.retain(|_| {
+            k += 1;
+            !drop[k - 1]
+        });
+    }
+}
+
+/// Compacts the node list to the used points and checks orientation.
+fn finish(points: Vec<Point>, tets: Vec<[u32; 4]>) -> Result<TetMesh> {
+    let mut remap = vec![u32::MAX; points.len()];
+    let mut nodes = Vec::new();
+    let mut out = Vec::with_capacity(tets.len());
+    for t in tets {
+        let c = t.map(|v| points[v as usize]);
+        if orient3d(c[0], c[1], c[2], c[3]) <= 0.0 {
+            return Err(GeometryError::Meshing(
+                "inverted element after Delaunay".into(),
+            ));
+        }
+        out.push(t.map(|v| {
+            let v = v as usize;
+            if remap[v] == u32::MAX {
+                remap[v] = nodes.len() as u32;
+                nodes.push(points[v]);
+            }
+            remap[v]
+        }));
+    }
+    Ok(TetMesh { nodes, tets: out })
+}
