@@ -20,6 +20,7 @@ mod dilation;
 mod error;
 mod hull;
 mod improve;
+mod io;
 mod mass;
 mod mesher;
 mod predicates;
@@ -30,6 +31,10 @@ pub use adjacency::{BoundaryFace, FaceAdjacency, SharedFace, face_adjacency};
 pub use dilation::{DilatedElement, dilate, dilate_tet, tet_incentre};
 pub use error::{GeometryError, Result};
 pub use hull::convex_hull;
+pub use io::{
+    MshMesh, MshVersion, msh_string, read_msh, read_obj, read_ply, read_stl, read_surface,
+    stl_bytes, vtu_string, write_msh, write_stl, write_vtu,
+};
 pub use mass::{
     MassProperties, PrincipalInertia, polyhedron_mass_properties, principal_of,
     tetrahedron_mass_properties,
