@@ -44,5 +44,5 @@ pub use mesher::{
     radius_ratio,
 };
 pub use predicates::{insphere, orient3d};
-pub use rock::{RockShape, SizeDistribution, generate_rock};
+pub use rock::{RockShape, SizeDistribution, generate_rock, principal_extents};
 pub use types::{ConvexPolyhedron, Point, TetMesh, TriMesh, signed_tet_volume};

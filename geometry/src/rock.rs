@@ -209,6 +209,23 @@ fn remove_flat_vertices(pts: Vec<Point>, min_protrusion: f64) -> Result<Vec<Poin
     Ok(pts)
 }
 
+/// Extents `[L, I, S]` (descending) of a polyhedron along its principal axes of inertia:
+/// the box of those axes stands in for the oriented bounding box, so `I` is the sieve
+/// size used here.
+pub fn principal_extents(poly: &ConvexPolyhedron) -> Result<[f64; 3]> {
+    let axes = poly.mass_properties()?.principal().axes;
+    let mut ext: [f64; 3] = [0, 1, 2].map(|k| {
+        let dir = axes.matrix().column(k);
+        let (lo, hi) = poly.vertices.iter().fold((f64::MAX, f64::MIN), |(lo, hi), p| {
+            let x = dir.dot(&Vector3::from(*p));
+            (lo.min(x), hi.max(x))
+        });
+        hi - lo
+    });
+    ext.sort_by(|a, b| b.total_cmp(a));
+    Ok(ext)
+}
+
 /// Uniform random rotation (Shoemake's quaternion method).
 fn random_rotation(rng: &mut ChaCha8Rng) -> UnitQuaternion<f64> {
     let (u1, u2, u3): (f64, f64, f64) = (rng.random(), rng.random(), rng.random());
@@ -318,18 +335,7 @@ mod tests {
         assert_ne!(a, c);
         let m = a.mass_properties().unwrap();
         assert!(m.centroid_m.norm() < 1e-15);
-        let axes = m.principal().axes;
-        let mut ext: [f64; 3] = [0, 1, 2].map(|k| {
-            let dir = axes.matrix().column(k);
-            let proj: Vec<f64> = a
-                .vertices
-                .iter()
-                .map(|p| dir.dot(&Vector3::from(*p)))
-                .collect();
-            proj.iter().cloned().fold(f64::MIN, f64::max)
-                - proj.iter().cloned().fold(f64::MAX, f64::min)
-        });
-        ext.sort_by(f64::total_cmp);
+        let ext = principal_extents(&a).unwrap();
         assert!((ext[1] / 0.1 - 1.0).abs() < 0.15, "{ext:?}");
         assert!(
             generate_rock(

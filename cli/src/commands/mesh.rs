@@ -1,0 +1,157 @@
+//! `krossa mesh`: a rock (STL/OBJ/PLY scan or generated) → convex hull → dilated,
+//! bonded tetrahedral elements, written as gmsh MSH 4.1, VTK and a quality report.
+
+use crate::output::OutDir;
+use anyhow::{Context, Result, bail};
+use krossa_geometry::{
+    ConvexPolyhedron, MeshOptions, MshMesh, MshVersion, RockShape, convex_hull, dilate,
+    face_adjacency, generate_rock, mesh_convex, msh_string, principal_extents, radius_ratio,
+    read_surface, stl_bytes, vtu_string,
+};
+use std::path::PathBuf;
+
+/// Arguments of `krossa mesh`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct MeshArgs {
+    /// Rock surface or point cloud to mesh (.stl, .obj, .ply), coordinates in metres.
+    #[arg(long, conflicts_with = "generate", required_unless_present = "generate")]
+    pub input: Option<PathBuf>,
+    /// Generate a crushed-aggregate-like rock instead of reading one.
+    #[arg(long)]
+    pub generate: bool,
+    /// Seed of the generated rock and of the mesher's interior lattice.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Sieve size in metres (second-largest principal extent). Generated rocks get it;
+    /// an input rock is scaled uniformly to it when given.
+    #[arg(long)]
+    pub size_m: Option<f64>,
+    /// Elongation ratio I/L of a generated rock.
+    #[arg(long, default_value_t = 0.75)]
+    pub elongation: f64,
+    /// Flatness ratio S/I of a generated rock.
+    #[arg(long, default_value_t = 0.8)]
+    pub flatness: f64,
+    /// Relative element size l_e, in (0, 1).
+    #[arg(long, default_value_t = 0.22)]
+    pub element_size: f64,
+    /// Dilation radius r_d in metres: each element's core is shrunk by it.
+    #[arg(long, default_value_t = 0.0005)]
+    pub dilation_m: f64,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// The quality report written as `quality.json`.
+#[derive(Debug, serde::Serialize)]
+struct Quality {
+    source: String,
+    elements: usize,
+    nodes: usize,
+    bonded_faces: usize,
+    boundary_faces: usize,
+    volume_m3: f64,
+    hull_volume_m3: f64,
+    relative_volume_error: f64,
+    min_radius_ratio: f64,
+    mean_radius_ratio: f64,
+    mean_relative_element_size: f64,
+    mean_relative_volume_diameter: f64,
+    target_relative_element_size: f64,
+    dilation_m: f64,
+    min_inradius_m: f64,
+    sieve_size_m: f64,
+    hull_vertices: usize,
+}
+
+fn scaled_to(hull: ConvexPolyhedron, size_m: Option<f64>) -> Result<ConvexPolyhedron> {
+    let Some(size) = size_m else { return Ok(hull) };
+    if !(size > 0.0 && size.is_finite()) {
+        bail!("--size-m {size}: expected a sieve size > 0 m");
+    }
+    let sieve = principal_extents(&hull)?[1];
+    let c = hull.mass_properties()?.centroid_m;
+    Ok(hull.scaled_about([c.x, c.y, c.z], size / sieve))
+}
+
+/// Runs `krossa mesh`.
+pub fn run(args: &MeshArgs) -> Result<()> {
+    let (hull, source) = match (&args.input, args.generate) {
+        (Some(path), false) => {
+            let surface = read_surface(path)?;
+            let hull = convex_hull(&surface.vertices, &path.display().to_string())?;
+            (scaled_to(hull, args.size_m)?, path.display().to_string())
+        }
+        (None, true) => {
+            let shape = RockShape {
+                sieve_size_m: args.size_m.unwrap_or(0.1),
+                elongation: args.elongation,
+                flatness: args.flatness,
+                ratio_spread: 0.0,
+                ..RockShape::default()
+            };
+            let rock = generate_rock(&shape, args.seed).context("generating the rock")?;
+            (rock, format!("generated (seed {})", args.seed))
+        }
+        _ => bail!("give exactly one of --input FILE or --generate"),
+    };
+    let options = MeshOptions {
+        relative_element_size: args.element_size,
+        seed: args.seed,
+        ..MeshOptions::default()
+    };
+    let (mesh, q) = mesh_convex(&hull, &options)?;
+    let cores = dilate(&mesh, args.dilation_m)?;
+    let adjacency = face_adjacency(&mesh)?;
+    let n = mesh.tets.len();
+    let volume: Vec<f64> = (0..n).map(|t| mesh.tet_volume(t)).collect();
+    let ratio: Vec<f64> = (0..n).map(|t| radius_ratio(&mesh.tet_points(t))).collect();
+    let inradius: Vec<f64> = cores.iter().map(|c| c.inradius_m).collect();
+    let mut bonds = vec![0.0; n];
+    for f in &adjacency.shared {
+        bonds[f.elements[0] as usize] += 1.0;
+        bonds[f.elements[1] as usize] += 1.0;
+    }
+    let msh = MshMesh {
+        tet_mesh: mesh.clone(),
+        triangles: adjacency.boundary.iter().map(|f| f.nodes).collect(),
+    };
+    let report = Quality {
+        source,
+        elements: q.elements,
+        nodes: q.nodes,
+        bonded_faces: adjacency.shared.len(),
+        boundary_faces: adjacency.boundary.len(),
+        volume_m3: q.volume_m3,
+        hull_volume_m3: q.hull_volume_m3,
+        relative_volume_error: q.relative_volume_error,
+        min_radius_ratio: q.min_radius_ratio,
+        mean_radius_ratio: q.mean_radius_ratio,
+        mean_relative_element_size: q.mean_relative_element_size,
+        mean_relative_volume_diameter: q.mean_relative_volume_diameter,
+        target_relative_element_size: args.element_size,
+        dilation_m: args.dilation_m,
+        min_inradius_m: inradius.iter().copied().fold(f64::INFINITY, f64::min),
+        sieve_size_m: principal_extents(&hull)?[1],
+        hull_vertices: hull.vertices.len(),
+    };
+    let mut out = OutDir::new(&args.out)?;
+    out.add("rock.msh", msh_string(&msh, MshVersion::V4_1))?;
+    out.add(
+        "rock.vtu",
+        vtu_string(
+            &mesh,
+            &[
+                ("volume_m3", volume),
+                ("radius_ratio", ratio),
+                ("inradius_m", inradius),
+                ("bonded_faces", bonds),
+            ],
+        ),
+    )?;
+    out.add("hull.stl", stl_bytes(&hull.to_trimesh()))?;
+    out.add_json("quality.json", &report)?;
+    out.commit()?;
+    Ok(())
+}
