@@ -1,4 +1,4 @@
-//! Local mesh improvement by 2-3 and 3-2 flips, greedy on the worst radius ratio.
+//! Local mesh improvement by flips (2-3 and edge removal), greedy on the worst radius ratio.
 //!
 //! The Delaunay mesh of a convex rock keeps flat tetrahedra of four hull vertices under
 //! nearly flat hull edges (their circumspheres are centred outside the rock, so no
@@ -7,6 +7,13 @@
 //! the segment joining their apexes; a 3-2 flip is the reverse), so volume and boundary
 //! are unchanged. A flip is taken only when it raises the smaller radius ratio of the
 //! tetrahedra it touches and every new tetrahedron is strictly positive (exact).
+//!
+//! Edge removal (Shewchuk, "Two discrete optimization algorithms for the topological
+//! improvement of tetrahedral meshes"): the ring of tetrahedra around an interior edge
+//! `uw` is replaced by the two cones from `u` and `w` over a triangulation of the ring
+//! polygon; all triangulations of rings up to 7 vertices are tried and the best valid one
+//! kept. This removes the flat tetrahedra under nearly flat hull edges, which a 2-3 flip
+//! cannot (their apexes do not see each other through the shared face).
 
 use std::collections::HashMap;
 
@@ -128,53 +135,16 @@ pub(crate) fn improve_by_flips(
                 changed = true;
                 continue;
             }
-            // 3-2 flips removing an edge of degree 3.
-            'edges: for (i, j) in [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)] {
-                let (eu, ew) = (tt[i], tt[j]);
-                let ring: Vec<usize> = (0..tets.len())
-                    .filter(|&s| !dead[s] && tets[s].contains(&eu) && tets[s].contains(&ew))
-                    .collect();
-                if ring.len() != 3 {
-                    continue;
-                }
-                let mut others: Vec<u32> = ring
-                    .iter()
-                    .flat_map(|&s| tets[s].into_iter().filter(|&v| v != eu && v != ew))
-                    .collect();
-                others.sort_unstable();
-                // A closed ring of three has three opposite vertices, each used twice.
-                if others.len() != 6
-                    || others[0] != others[1]
-                    || others[2] != others[3]
-                    || others[4] != others[5]
+            // Edge removal (3-2, 4-4, 5-6, ... flips) of each edge of the bad element.
+            for (i, j) in [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)] {
+                if let Some((ring, new)) = edge_removal(points, tets, &dead, &quality, tt[i], tt[j])
                 {
-                    continue;
-                }
-                let (x, y, z) = (others[0], others[2], others[4]);
-                let [px, py, pz] = [x, y, z].map(|v| points[v as usize]);
-                let su = orient3d(px, py, pz, points[eu as usize]);
-                let sw = orient3d(px, py, pz, points[ew as usize]);
-                if su * sw >= 0.0 {
-                    continue;
-                }
-                let Some(n1) = positive(points, [x, y, z, eu]) else {
-                    continue;
-                };
-                let Some(n2) = positive(points, [x, y, z, ew]) else {
-                    continue;
-                };
-                let old = ring
-                    .iter()
-                    .map(|&s| quality[s])
-                    .fold(f64::INFINITY, f64::min);
-                if rr(points, &n1).min(rr(points, &n2)) > old {
                     for &s in &ring {
                         dead[s] = true;
                     }
-                    added.push(n1);
-                    added.push(n2);
+                    added.extend(new);
                     changed = true;
-                    break 'edges;
+                    break;
                 }
             }
         }
@@ -189,5 +159,216 @@ pub(crate) fn improve_by_flips(
             .collect();
         kept.extend(added);
         *tets = kept;
+    }
+}
+
+/// All triangulations of the polygon `0..n` (as index triples), n ≤ 7.
+fn triangulations(
+    lo: usize,
+    hi: usize,
+    memo: &mut HashMap<(usize, usize), Vec<Vec<[usize; 3]>>>,
+) -> Vec<Vec<[usize; 3]>> {
+    if hi - lo < 2 {
+        return vec![Vec::new()];
+    }
+    if let Some(v) = memo.get(&(lo, hi)) {
+        return v.clone();
+    }
+    let mut out = Vec::new();
+    for k in lo + 1..hi {
+        let left = triangulations(lo, k, memo);
+        let right = triangulations(k, hi, memo);
+        for l in &left {
+            for r in &right {
+                let mut t = l.clone();
+                t.extend_from_slice(r);
+                t.push([lo, k, hi]);
+                out.push(t);
+            }
+        }
+    }
+    memo.insert((lo, hi), out.clone());
+    out
+}
+
+/// Best edge-removal retriangulation of the ring around edge `(u, w)`, if it raises the
+/// worst radius ratio of the ring. Returns the ring's tetrahedra and the new ones.
+fn edge_removal(
+    points: &[Point],
+    tets: &[[u32; 4]],
+    dead: &[bool],
+    quality: &[f64],
+    u: u32,
+    w: u32,
+) -> Option<(Vec<usize>, Vec<[u32; 4]>)> {
+    let ring: Vec<usize> = (0..tets.len())
+        .filter(|&s| !dead[s] && tets[s].contains(&u) && tets[s].contains(&w))
+        .collect();
+    if ring.len() < 3 || ring.len() > 7 {
+        return None;
+    }
+    // Opposite pairs; a closed ring is one cycle through them.
+    let pairs: Vec<[u32; 2]> = ring
+        .iter()
+        .map(|&s| {
+            let mut o = [u32::MAX; 2];
+            let mut k = 0;
+            for &v in &tets[s] {
+                if v != u && v != w {
+                    o[k] = v;
+                    k += 1;
+                }
+            }
+            o
+        })
+        .collect();
+    let mut order = vec![pairs[0][0], pairs[0][1]];
+    let mut used = vec![false; pairs.len()];
+    used[0] = true;
+    while order.len() < pairs.len() + 1 {
+        let last = order[order.len() - 1];
+        let next = (0..pairs.len()).find(|&k| !used[k] && pairs[k].contains(&last))?;
+        used[next] = true;
+        let p = pairs[next];
+        order.push(if p[0] == last { p[1] } else { p[0] });
+    }
+    if order[order.len() - 1] != order[0] {
+        return None; // open ring: the edge is on the boundary
+    }
+    order.pop();
+    // Orient the ring so that (u, w, r_i, r_{i+1}) are positive.
+    let pu = points[u as usize];
+    let pw = points[w as usize];
+    if orient3d(pu, pw, points[order[0] as usize], points[order[1] as usize]) < 0.0 {
+        order.reverse();
+    }
+    let old_min = ring
+        .iter()
+        .map(|&s| quality[s])
+        .fold(f64::INFINITY, f64::min);
+    let old_volume: f64 = ring.iter().map(|&s| volume(points, &tets[s])).sum();
+    let mut memo = HashMap::new();
+    let mut best: Option<(f64, Vec<[u32; 4]>)> = None;
+    for tri in triangulations(0, order.len() - 1, &mut memo) {
+        let mut new = Vec::with_capacity(2 * tri.len());
+        let mut q = f64::INFINITY;
+        let mut ok = true;
+        for t in &tri {
+            let [a, b, c] = t.map(|k| order[k]);
+            // With (u, w, r_i, r_i+1) positive, the ring runs clockwise seen from u.
+            for tet in [[a, c, b, u], [a, b, c, w]] {
+                let p = tet.map(|v| points[v as usize]);
+                if orient3d(p[0], p[1], p[2], p[3]) <= 0.0 {
+                    ok = false;
+                    break;
+                }
+                q = q.min(radius_ratio(&p));
+                new.push(tet);
+            }
+            if !ok {
+                break;
+            }
+        }
+        if !ok || q <= old_min || best.as_ref().is_some_and(|(bq, _)| *bq >= q) {
+            continue;
+        }
+        let new_volume: f64 = new.iter().map(|t| volume(points, t)).sum();
+        if (new_volume - old_volume).abs() > 1e-12 * old_volume.abs() {
+            continue;
+        }
+        best = Some((q, new));
+    }
+    best.map(|(_, new)| (ring, new))
+}
+
+fn volume(points: &[Point], t: &[u32; 4]) -> f64 {
+    let p = t.map(|v| points[v as usize]);
+    crate::types::signed_tet_volume(p[0], p[1], p[2], p[3])
+}
+
+/// Moves free (interior) vertices `first_free..` of bad elements to raise the worst
+/// radius ratio of their incident elements: candidates along the way to the mean of
+/// their neighbours and small deterministic perturbations; a move is kept only if every
+/// incident element stays strictly positive (exact) and the worst ratio rises.
+pub(crate) fn smooth_free_vertices(
+    points: &mut [Point],
+    tets: &[[u32; 4]],
+    first_free: usize,
+    target: f64,
+    passes: usize,
+) {
+    let mut incident: Vec<Vec<usize>> = vec![Vec::new(); points.len()];
+    for (i, t) in tets.iter().enumerate() {
+        for &v in t {
+            incident[v as usize].push(i);
+        }
+    }
+    let worst_of = |points: &[Point], list: &[usize]| -> f64 {
+        list.iter()
+            .map(|&s| rr(points, &tets[s]))
+            .fold(f64::INFINITY, f64::min)
+    };
+    let valid = |points: &[Point], list: &[usize]| -> bool {
+        list.iter().all(|&s| {
+            let p = tets[s].map(|v| points[v as usize]);
+            orient3d(p[0], p[1], p[2], p[3]) > 0.0
+        })
+    };
+    for pass in 0..passes {
+        let mut moved = false;
+        for v in first_free..points.len() {
+            let list = &incident[v];
+            if list.is_empty() {
+                continue;
+            }
+            let old = worst_of(points, list);
+            if old >= target {
+                continue;
+            }
+            let mut nbr = [0.0; 3];
+            let mut count = 0.0;
+            let mut scale = 0.0f64;
+            for &s in list {
+                for &u in &tets[s] {
+                    if u as usize != v {
+                        let q = points[u as usize];
+                        nbr = [nbr[0] + q[0], nbr[1] + q[1], nbr[2] + q[2]];
+                        count += 1.0;
+                        scale = scale.max(crate::types::norm(crate::types::sub(q, points[v])));
+                    }
+                }
+            }
+            let nbr = nbr.map(|x| x / count);
+            let here = points[v];
+            let mut best = (old, here);
+            let mut candidates: Vec<Point> = [1.0, 0.5, 0.25]
+                .iter()
+                .map(|&f| [0, 1, 2].map(|k| here[k] + f * (nbr[k] - here[k])))
+                .collect();
+            let mut state = (v as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ pass as u64;
+            for _ in 0..12 {
+                let d = [0, 1, 2].map(|_| {
+                    state = state
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.2 * scale
+                });
+                candidates.push([here[0] + d[0], here[1] + d[1], here[2] + d[2]]);
+            }
+            for c in candidates {
+                points[v] = c;
+                if valid(points, list) {
+                    let q = worst_of(points, list);
+                    if q > best.0 {
+                        best = (q, c);
+                    }
+                }
+            }
+            points[v] = best.1;
+            moved |= best.1 != here;
+        }
+        if !moved {
+            return;
+        }
     }
 }

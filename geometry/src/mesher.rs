@@ -1,15 +1,15 @@
 //! Tetrahedral meshing of a convex polyhedron to a relative element size.
 //!
-//! **Relative element size** (PHYSICS.md, our reading): `l_e = mean_e d_e / D`, `D` the
-//! rock's equivalent-sphere diameter and `d_e` the equivalent-sphere diameter of the
-//! *regular* tetrahedron with element e's mean edge length `h̄_e`:
-//! `d_e = (6 V_reg(h̄_e) / π)^{1/3} = h̄_e / (π √2)^{1/3} ≈ 0.608 h̄_e`. For regular
-//! elements this is the volume-equivalent diameter, so a volume count gives
-//! `N ≈ l_e^{-3}` (94 at 0.22); real elements hold less volume than the regular one of
-//! the same edges, which raises N (the paper's 123 at 0.22). Why not the elements' own
-//! volume-equivalent diameters: by Jensen's inequality their mean is ≤ `N^{-1/3} D`, so
-//! size spread would *lower* N at a given l_e (≈ 70 at 0.22), contradicting the paper's
-//! count; [`MeshQuality::mean_relative_volume_diameter`] reports that figure too.
+//! **Relative element size** (PHYSICS.md's definition): `l_e = mean_e d_e / D`, with `d_e`
+//! the equivalent-sphere diameter `(6 V_e / π)^{1/3}` of element e and `D` that of the
+//! rock. Equal elements would give `N = l_e^{-3}` (94 at 0.22). Note that a spread of
+//! element sizes *lowers* N at a given l_e, not raises it: by Jensen's inequality
+//! `mean_e V_e^{1/3} ≤ (V/N)^{1/3}`, so `N ≤ l_e^{-3}` always (≈ 80–95 at 0.22 here). The
+//! paper's 123 elements at 0.22 therefore imply a mesher whose size parameter measures
+//! edges: [`MeshQuality::mean_relative_edge_diameter`] reports that reading too —
+//! `d_e = h̄_e / (π √2)^{1/3} ≈ 0.608 h̄_e`, the equivalent diameter of the regular
+//! tetrahedron with element e's mean edge length h̄_e, which equals the volume reading for
+//! regular elements and exceeds it for real ones.
 //!
 //! **Method.** Points = the hull vertices + a body-centred-cubic (BCC) lattice of interior
 //! points at cube side `a = k_a l_e D` (BCC's Delaunay cells are well-shaped
@@ -34,7 +34,7 @@ use std::f64::consts::PI;
 use crate::delaunay::delaunay;
 use crate::dilation::tet_incentre;
 use crate::error::{GeometryError, Result};
-use crate::improve::improve_by_flips;
+use crate::improve::{improve_by_flips, smooth_free_vertices};
 use crate::mass::polyhedron_mass_properties;
 use crate::predicates::orient3d;
 use crate::types::{ConvexPolyhedron, Point, TetMesh, cross, dot, norm, signed_tet_volume, sub};
@@ -54,7 +54,7 @@ impl Default for MeshOptions {
     fn default() -> Self {
         MeshOptions {
             relative_element_size: 0.22,
-            min_radius_ratio: 0.15,
+            min_radius_ratio: 0.12,
             seed: 0,
         }
     }
@@ -77,10 +77,10 @@ pub struct MeshQuality {
     pub min_radius_ratio: f64,
     /// Mean radius ratio.
     pub mean_radius_ratio: f64,
-    /// Mean over elements of d_e / D, d_e from the mean edge length (module docs): l_e.
+    /// l_e as measured: mean over elements of (6 V_e / π)^{1/3} / D.
     pub mean_relative_element_size: f64,
-    /// Mean over elements of (6 V_e / π)^{1/3} / D (volume-equivalent diameters).
-    pub mean_relative_volume_diameter: f64,
+    /// Mean over elements of 0.608 h̄_e / D, h̄_e the element's mean edge length.
+    pub mean_relative_edge_diameter: f64,
 }
 
 /// Circumradius of a tetrahedron.
@@ -138,8 +138,8 @@ pub fn mesh_quality(mesh: &TetMesh, hull_volume_m3: f64) -> MeshQuality {
         relative_volume_error: (volume - hull_volume_m3).abs() / hull_volume_m3,
         min_radius_ratio: if mesh.tets.is_empty() { 0.0 } else { min_rr },
         mean_radius_ratio: sum_rr / n,
-        mean_relative_element_size: sum_edge / n,
-        mean_relative_volume_diameter: sum_size / n,
+        mean_relative_element_size: sum_size / n,
+        mean_relative_edge_diameter: sum_edge / n,
     }
 }
 
@@ -148,7 +148,7 @@ const REGULAR_EDGE_TO_DIAMETER: f64 = 0.608_291_446_7;
 
 /// Lattice side per (l_e D): calibrated on generated rocks so that the mean relative size
 /// comes out near l_e before the one-step correction.
-const LATTICE_FACTOR: f64 = 1.2;
+const LATTICE_FACTOR: f64 = 1.65;
 
 fn splitmix(state: &mut u64) -> f64 {
     *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
@@ -278,7 +278,7 @@ pub fn mesh_convex(
             interior.push(p);
         }
     }
-    let mesh = mesh_points(hull, interior, options)?;
+    let mesh = mesh_points(hull, &planes, interior, options)?;
     let q = mesh_quality(&mesh, hull_volume);
     if q.relative_volume_error > 1e-9 {
         return Err(GeometryError::Meshing(format!(
@@ -291,42 +291,82 @@ pub fn mesh_convex(
 
 fn mesh_points(
     hull: &ConvexPolyhedron,
+    planes: &[(Point, f64)],
     mut interior: Vec<Point>,
     options: &MeshOptions,
 ) -> Result<TetMesh> {
     let nh = hull.vertices.len();
-    let mut rounds = 0;
-    loop {
+    let centre = hull.vertices.iter().fold([0.0; 3], |acc, p| {
+        [0, 1, 2].map(|k| acc[k] + p[k] / nh as f64)
+    });
+    let mut best: Option<(f64, Vec<Point>, Vec<[u32; 4]>)> = None;
+    for _round in 0..6 {
         let mut points = hull.vertices.clone();
         points.extend_from_slice(&interior);
-        let tets = delaunay(&points, options.seed)
+        let mut tets = delaunay(&points, options.seed)
             .ok_or_else(|| GeometryError::Meshing("Delaunay insertion failed".into()))?;
-        // Sliver repair: drop interior corners of bad elements.
+        improve_by_flips(&points, &mut tets, options.min_radius_ratio, 20);
+        smooth_free_vertices(&mut points, &tets, nh, options.min_radius_ratio, 5);
+        improve_by_flips(&points, &mut tets, options.min_radius_ratio, 20);
+        interior.copy_from_slice(&points[nh..]);
+        // Sliver repair on what flips left: drop the interior corners of bad elements;
+        // under a bad element of four hull vertices, add a point inside the rock so that
+        // the next round's flips can replace it by cones from that point.
         let mut drop = vec![false; interior.len()];
-        let mut any = false;
+        let mut add: Vec<Point> = Vec::new();
+        let mut worst = f64::INFINITY;
         for t in &tets {
             let p = t.map(|v| points[v as usize]);
-            if radius_ratio(&p) < options.min_radius_ratio {
+            let rr = radius_ratio(&p);
+            worst = worst.min(rr);
+            if rr >= options.min_radius_ratio {
+                continue;
+            }
+            if t.iter().any(|&v| v as usize >= nh) {
                 for &v in t {
                     if v as usize >= nh {
                         drop[v as usize - nh] = true;
-                        any = true;
+                    }
+                }
+            } else {
+                let c = [0, 1, 2].map(|k| (p[0][k] + p[1][k] + p[2][k] + p[3][k]) / 4.0);
+                let longest = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)]
+                    .iter()
+                    .map(|&(i, j)| norm(sub(p[i], p[j])))
+                    .fold(0.0, f64::max);
+                let dir = sub(centre, c);
+                let len = norm(dir);
+                if len > 0.0 {
+                    let depth = (0.35 * longest).min(0.8 * len);
+                    let q = [0, 1, 2].map(|k| c[k] + dir[k] / len * depth);
+                    let inside = planes.iter().all(|&(n, d)| d - dot(n, q) >= 0.1 * depth);
+                    let apart = interior
+                        .iter()
+                        .chain(&add)
+                        .all(|x| norm(sub(*x, q)) >= 0.3 * depth);
+                    if inside && apart {
+                        add.push(q);
                     }
                 }
             }
         }
-        if !any || rounds >= 4 {
-            let mut tets = tets;
-            improve_by_flips(&points, &mut tets, options.min_radius_ratio, 20);
-            return finish(points, tets);
+        let better = best.as_ref().is_none_or(|(b, _, _)| worst > *b);
+        if better {
+            best = Some((worst, points, tets));
         }
-        rounds += 1;
+        if worst >= options.min_radius_ratio || (add.is_empty() && !drop.contains(&true)) {
+            break;
+        }
         let mut k = 0;
         interior.retain(|_| {
             k += 1;
             !drop[k - 1]
         });
+        interior.extend(add);
     }
+    let (_, points, tets) =
+        best.ok_or_else(|| GeometryError::Meshing("no mesh produced".into()))?;
+    finish(points, tets)
 }
 
 /// Compacts the node list to the used points and checks orientation.

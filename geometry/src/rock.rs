@@ -10,8 +10,12 @@
 //!
 //! **Shape.** `n` points (seeded, `vertex_count` range) on the unit sphere with radii in
 //! `[1 − radial_jitter, 1]` give an angular convex hull with 2n − 4 facets, like a
-//! crushed stone. The hull is scaled per axis so its extents are exactly `(L, I, S)`,
-//! then rotated by a uniformly random rotation and centred at its centroid.
+//! crushed stone. The hull is scaled per axis to extents `(L/I, 1, S/I)`, vertices that
+//! protrude less than `min_protrusion` from the hull of the others are removed (they
+//! would make nearly flat hull edges), the rest is rotated by a uniformly random
+//! rotation, centred on its centroid and scaled so that its sieve size — the
+//! second-largest extent along its principal axes of inertia ([`principal_extents`]) —
+//! is exactly the one asked for.
 //!
 //! **Invariant:** the same shape parameters and seed give the same rock, bit for bit.
 
@@ -132,9 +136,7 @@ pub fn generate_rock(shape: &RockShape, seed: u64) -> Result<ConvexPolyhedron> {
     };
     let elongation = spread(&mut rng, shape.elongation);
     let flatness = spread(&mut rng, shape.flatness);
-    let i = shape.sieve_size_m;
-    let target = [i / elongation, i, i * flatness];
-    let pts = remove_flat_vertices(pts, shape.min_protrusion)?;
+    // Scale to the target box (unit box extents → L, I, S), in sieve-size units.
     let hull = convex_hull(&pts, "rock generator")?;
     let mut lo = [f64::MAX; 3];
     let mut hi = [f64::MIN; 3];
@@ -144,30 +146,33 @@ pub fn generate_rock(shape: &RockShape, seed: u64) -> Result<ConvexPolyhedron> {
             hi[k] = hi[k].max(p[k]);
         }
     }
-    let rotation = random_rotation(&mut rng);
-    let mut scaled: Vec<Point> = hull
+    let target = [1.0 / elongation, 1.0, flatness];
+    let boxed: Vec<Point> = hull
         .vertices
         .iter()
+        .map(|p| [0, 1, 2].map(|k| (p[k] - 0.5 * (lo[k] + hi[k])) * target[k] / (hi[k] - lo[k])))
+        .collect();
+    let pts = remove_flat_vertices(boxed, shape.min_protrusion)?;
+    let rotation = random_rotation(&mut rng);
+    let rotated: Vec<Point> = pts
+        .iter()
         .map(|p| {
-            let q = Vector3::from_fn(|k, _| {
-                (p[k] - 0.5 * (lo[k] + hi[k])) * target[k] / (hi[k] - lo[k])
-            });
-            let r = rotation * q;
+            let r = rotation * Vector3::from(*p);
             [r.x, r.y, r.z]
         })
         .collect();
-    let hull = ConvexPolyhedron {
-        vertices: scaled.clone(),
-        faces: hull.faces,
-    };
+    let hull = convex_hull(&rotated, "rock generator")?;
+    // Centre on the centroid and scale so the principal-axis sieve size is exact.
     let c = hull.mass_properties()?.centroid_m;
-    for p in &mut scaled {
-        for k in 0..3 {
-            p[k] -= c[k];
-        }
-    }
+    let sieve = principal_extents(&hull)?[1];
+    let f = shape.sieve_size_m / sieve;
+    let vertices = hull
+        .vertices
+        .iter()
+        .map(|p| [0, 1, 2].map(|k| (p[k] - c[k]) * f))
+        .collect();
     Ok(ConvexPolyhedron {
-        vertices: scaled,
+        vertices,
         faces: hull.faces,
     })
 }
@@ -216,10 +221,13 @@ pub fn principal_extents(poly: &ConvexPolyhedron) -> Result<[f64; 3]> {
     let axes = poly.mass_properties()?.principal().axes;
     let mut ext: [f64; 3] = [0, 1, 2].map(|k| {
         let dir = axes.matrix().column(k);
-        let (lo, hi) = poly.vertices.iter().fold((f64::MAX, f64::MIN), |(lo, hi), p| {
-            let x = dir.dot(&Vector3::from(*p));
-            (lo.min(x), hi.max(x))
-        });
+        let (lo, hi) = poly
+            .vertices
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(lo, hi), p| {
+                let x = dir.dot(&Vector3::from(*p));
+                (lo.min(x), hi.max(x))
+            });
         hi - lo
     });
     ext.sort_by(|a, b| b.total_cmp(a));
@@ -322,9 +330,8 @@ impl SizeDistribution {
 mod tests {
     use super::*;
 
-    /// Same seed → identical rock; different seed → different rock; the sieve size is
-    /// recovered as the second-largest extent along the principal axes within 15 % (the
-    /// principal axes are not exactly the generation axes).
+    /// Same seed → identical rock; different seed → different rock; the sieve size (the
+    /// second-largest principal extent) is the one asked for, to round-off (1e-12).
     #[test]
     fn reproducible_and_sized() {
         let shape = RockShape::default();
@@ -336,7 +343,8 @@ mod tests {
         let m = a.mass_properties().unwrap();
         assert!(m.centroid_m.norm() < 1e-15);
         let ext = principal_extents(&a).unwrap();
-        assert!((ext[1] / 0.1 - 1.0).abs() < 0.15, "{ext:?}");
+        assert!((ext[1] / 0.1 - 1.0).abs() < 1e-12, "{ext:?}");
+        assert!(ext[0] >= ext[1] && ext[1] >= ext[2]);
         assert!(
             generate_rock(
                 &RockShape {
