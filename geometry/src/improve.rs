@@ -11,7 +11,7 @@
 //! Edge removal (Shewchuk, "Two discrete optimization algorithms for the topological
 //! improvement of tetrahedral meshes"): the ring of tetrahedra around an interior edge
 //! `uw` is replaced by the two cones from `u` and `w` over a triangulation of the ring
-//! polygon; all triangulations of rings up to 7 vertices are tried and the best valid one
+//! polygon; all triangulations of rings up to 9 vertices are tried and the best valid one
 //! kept. This removes the flat tetrahedra under nearly flat hull edges, which a 2-3 flip
 //! cannot (their apexes do not see each other through the shared face).
 
@@ -162,7 +162,7 @@ pub(crate) fn improve_by_flips(
     }
 }
 
-/// All triangulations of the polygon `0..n` (as index triples), n ≤ 7.
+/// All triangulations of the polygon `lo..=hi` (as index triples), at most 9 vertices.
 fn triangulations(
     lo: usize,
     hi: usize,
@@ -204,7 +204,7 @@ fn edge_removal(
     let ring: Vec<usize> = (0..tets.len())
         .filter(|&s| !dead[s] && tets[s].contains(&u) && tets[s].contains(&w))
         .collect();
-    if ring.len() < 3 || ring.len() > 7 {
+    if ring.len() < 3 || ring.len() > 9 {
         return None;
     }
     // Opposite pairs; a closed ring is one cycle through them.

@@ -20,7 +20,8 @@
 //! repair:** while an element has radius ratio below the target, its interior (lattice)
 //! corners are removed and the set is retriangulated (at most a few rounds); slivers
 //! spanned by four hull vertices cannot be repaired this way and are reported in the
-//! quality figures. The spacing factor `k_a` is a constant calibrated on generated rocks
+//! quality figures. When the worst element still fails the target, up to three other
+//! lattice offsets are tried and the best mesh kept. The spacing factor `k_a` is a constant calibrated on generated rocks
 //! so that the median measured l_e matches the target (the surface, fixed by the hull
 //! vertices, makes the figure vary from rock to rock; it is reported per mesh).
 //!
@@ -267,26 +268,43 @@ pub fn mesh_convex(
     let d_rock = equivalent_diameter(hull_volume);
     let planes = planes(hull);
     let a = LATTICE_FACTOR * le * d_rock;
-    let mut interior = facet_points(hull, &planes, a);
-    let lattice = lattice_points(hull, &planes, a, options.seed);
-    let min_gap2 = (0.5 * a) * (0.5 * a);
-    for p in lattice {
-        if interior
-            .iter()
-            .all(|q| dot(sub(p, *q), sub(p, *q)) >= min_gap2)
+    let mut best: Option<(TetMesh, MeshQuality)> = None;
+    // Up to 4 lattice offsets: the first whose worst element passes is kept, else the best.
+    for attempt in 0..4u64 {
+        let seed = options
+            .seed
+            .wrapping_add(attempt.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let mut interior = facet_points(hull, &planes, a);
+        let lattice = lattice_points(hull, &planes, a, seed);
+        let min_gap2 = (0.5 * a) * (0.5 * a);
+        for p in lattice {
+            if interior
+                .iter()
+                .all(|q| dot(sub(p, *q), sub(p, *q)) >= min_gap2)
+            {
+                interior.push(p);
+            }
+        }
+        let mesh = mesh_points(hull, &planes, interior, &MeshOptions { seed, ..*options })?;
+        let q = mesh_quality(&mesh, hull_volume);
+        if q.relative_volume_error > 1e-9 {
+            return Err(GeometryError::Meshing(format!(
+                "element volumes sum to {:e} m^3 but the hull has {:e} m^3",
+                q.volume_m3, hull_volume
+            )));
+        }
+        let pass = q.min_radius_ratio >= options.min_radius_ratio;
+        if best
+            .as_ref()
+            .is_none_or(|(_, b)| q.min_radius_ratio > b.min_radius_ratio)
         {
-            interior.push(p);
+            best = Some((mesh, q));
+        }
+        if pass {
+            break;
         }
     }
-    let mesh = mesh_points(hull, &planes, interior, options)?;
-    let q = mesh_quality(&mesh, hull_volume);
-    if q.relative_volume_error > 1e-9 {
-        return Err(GeometryError::Meshing(format!(
-            "element volumes sum to {:e} m^3 but the hull has {:e} m^3",
-            q.volume_m3, hull_volume
-        )));
-    }
-    Ok((mesh, q))
+    best.ok_or_else(|| GeometryError::Meshing("no mesh produced".into()))
 }
 
 fn mesh_points(
@@ -334,18 +352,39 @@ fn mesh_points(
                     .iter()
                     .map(|&(i, j)| norm(sub(p[i], p[j])))
                     .fold(0.0, f64::max);
-                let dir = sub(centre, c);
-                let len = norm(dir);
-                if len > 0.0 {
-                    let depth = (0.35 * longest).min(0.8 * len);
-                    let q = [0, 1, 2].map(|k| c[k] + dir[k] / len * depth);
-                    let inside = planes.iter().all(|&(n, d)| d - dot(n, q) >= 0.1 * depth);
-                    let apart = interior
-                        .iter()
-                        .chain(&add)
-                        .all(|x| norm(sub(*x, q)) >= 0.3 * depth);
-                    if inside && apart {
-                        add.push(q);
+                // Inward directions: towards the hull's vertex mean, and against the
+                // outward normal of the sliver's flattest hull-face pair (the direction
+                // from the sliver to the nearest interior).
+                let to_centre = sub(centre, c);
+                let mut dirs = vec![to_centre];
+                let mut nsum = [0.0; 3];
+                for &(n, d) in planes {
+                    if p.iter()
+                        .filter(|q| (d - dot(n, **q)).abs() <= 1e-9 * longest)
+                        .count()
+                        >= 3
+                    {
+                        nsum = [nsum[0] - n[0], nsum[1] - n[1], nsum[2] - n[2]];
+                    }
+                }
+                dirs.push(nsum);
+                'candidates: for dir in dirs {
+                    let len = norm(dir);
+                    if len == 0.0 {
+                        continue;
+                    }
+                    for f in [0.35, 0.5, 0.25, 0.7, 0.15] {
+                        let depth = (f * longest).min(0.8 * norm(to_centre));
+                        let q = [0, 1, 2].map(|k| c[k] + dir[k] / len * depth);
+                        let inside = planes.iter().all(|&(n, d)| d - dot(n, q) >= 0.1 * depth);
+                        let apart = interior
+                            .iter()
+                            .chain(&add)
+                            .all(|x| norm(sub(*x, q)) >= 0.25 * depth);
+                        if inside && apart {
+                            add.push(q);
+                            break 'candidates;
+                        }
                     }
                 }
             }

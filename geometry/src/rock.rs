@@ -25,7 +25,8 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::error::{GeometryError, Result};
 use crate::hull::convex_hull;
-use crate::types::{ConvexPolyhedron, Point};
+use crate::types::{ConvexPolyhedron, Point, cross, dot, norm, sub};
+use std::collections::HashMap;
 
 /// Shape parameters of generated rocks.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -47,6 +48,9 @@ pub struct RockShape {
     /// make nearly flat hull edges, which no tetrahedral mesh of the hull vertices can
     /// cover without flat elements.
     pub min_protrusion: f64,
+    /// Smallest angle between the normals of two hull faces that share an edge, degrees:
+    /// flatter edges lose one of their two opposite vertices (the less protruding).
+    pub min_crease_deg: f64,
 }
 
 impl Default for RockShape {
@@ -60,6 +64,7 @@ impl Default for RockShape {
             vertex_count: (16, 24),
             radial_jitter: 0.15,
             min_protrusion: 0.15,
+            min_crease_deg: 15.0,
         }
     }
 }
@@ -87,6 +92,13 @@ impl RockShape {
         }
         if !(self.radial_jitter >= 0.0 && self.radial_jitter < 1.0) {
             return bad("radial_jitter", self.radial_jitter, "a jitter in [0, 1)");
+        }
+        if !(self.min_crease_deg >= 0.0 && self.min_crease_deg < 90.0) {
+            return bad(
+                "min_crease_deg",
+                self.min_crease_deg,
+                "an angle in [0, 90) degrees",
+            );
         }
         if !(self.min_protrusion >= 0.0 && self.min_protrusion < 1.0) {
             return bad(
@@ -152,7 +164,7 @@ pub fn generate_rock(shape: &RockShape, seed: u64) -> Result<ConvexPolyhedron> {
         .iter()
         .map(|p| [0, 1, 2].map(|k| (p[k] - 0.5 * (lo[k] + hi[k])) * target[k] / (hi[k] - lo[k])))
         .collect();
-    let pts = remove_flat_vertices(boxed, shape.min_protrusion)?;
+    let pts = remove_flat_vertices(boxed, shape.min_protrusion, shape.min_crease_deg)?;
     let rotation = random_rotation(&mut rng);
     let rotated: Vec<Point> = pts
         .iter()
@@ -179,37 +191,84 @@ pub fn generate_rock(shape: &RockShape, seed: u64) -> Result<ConvexPolyhedron> {
 
 /// Removes, one at a time, the point that protrudes least from the hull of the others
 /// while that protrusion is below `min_protrusion` and more than 8 points remain.
-fn remove_flat_vertices(pts: Vec<Point>, min_protrusion: f64) -> Result<Vec<Point>> {
+fn protrusion(pts: &[Point], i: usize) -> Result<f64> {
+    let others: Vec<Point> = pts
+        .iter()
+        .enumerate()
+        .filter(|&(j, _)| j != i)
+        .map(|(_, p)| *p)
+        .collect();
+    let h = convex_hull(&others, "rock generator")?;
+    let p = pts[i];
+    Ok(h.faces
+        .iter()
+        .map(|f| {
+            let [a, b, c] = f.map(|k| h.vertices[k as usize]);
+            let n = cross(sub(b, a), sub(c, a));
+            dot(n, sub(p, a)) / norm(n)
+        })
+        .fold(f64::MIN, f64::max))
+}
+
+/// Removes, one at a time, the point that protrudes least from the hull of the others
+/// while that protrusion is below `min_protrusion`; then, while some hull edge has
+/// faces whose normals differ by less than `min_crease_deg`, the less protruding of the
+/// two vertices opposite that edge. Stops at 8 points.
+fn remove_flat_vertices(
+    pts: Vec<Point>,
+    min_protrusion: f64,
+    min_crease_deg: f64,
+) -> Result<Vec<Point>> {
     let hull = convex_hull(&pts, "rock generator")?;
     let mut pts = hull.vertices;
     while pts.len() > 8 {
         let mut worst = (f64::INFINITY, 0usize);
         for i in 0..pts.len() {
-            let others: Vec<Point> = pts
-                .iter()
-                .enumerate()
-                .filter(|&(j, _)| j != i)
-                .map(|(_, p)| *p)
-                .collect();
-            let h = convex_hull(&others, "rock generator")?;
-            let p = pts[i];
-            let protrusion = h
-                .faces
-                .iter()
-                .map(|f| {
-                    let [a, b, c] = f.map(|k| h.vertices[k as usize]);
-                    let n = crate::types::cross(crate::types::sub(b, a), crate::types::sub(c, a));
-                    crate::types::dot(n, crate::types::sub(p, a)) / crate::types::norm(n)
-                })
-                .fold(f64::MIN, f64::max);
-            if protrusion < worst.0 {
-                worst = (protrusion, i);
+            let pr = protrusion(&pts, i)?;
+            if pr < worst.0 {
+                worst = (pr, i);
             }
         }
         if worst.0 >= min_protrusion {
             break;
         }
         pts.swap_remove(worst.1);
+    }
+    let cos_min = min_crease_deg.to_radians().cos();
+    while pts.len() > 8 {
+        let hull = convex_hull(&pts, "rock generator")?;
+        pts = hull.vertices.clone();
+        let normal = |f: &[u32; 3]| {
+            let [a, b, c] = f.map(|k| pts[k as usize]);
+            let n = cross(sub(b, a), sub(c, a));
+            let l = norm(n);
+            [n[0] / l, n[1] / l, n[2] / l]
+        };
+        // Directed edge → (face, opposite vertex).
+        let mut edges: HashMap<(u32, u32), (usize, u32)> = HashMap::new();
+        for (fi, f) in hull.faces.iter().enumerate() {
+            for k in 0..3 {
+                edges.insert((f[k], f[(k + 1) % 3]), (fi, f[(k + 2) % 3]));
+            }
+        }
+        let mut flattest: Option<(f64, u32, u32)> = None;
+        for (&(a, b), &(fi, opp)) in &edges {
+            if a > b {
+                continue;
+            }
+            if let Some(&(fj, opp2)) = edges.get(&(b, a)) {
+                let c = dot(normal(&hull.faces[fi]), normal(&hull.faces[fj]));
+                if c > cos_min
+                    && flattest
+                        .is_none_or(|(best, x, y)| c > best || (c == best && (opp, opp2) < (x, y)))
+                {
+                    flattest = Some((c, opp, opp2));
+                }
+            }
+        }
+        let Some((_, b, d)) = flattest else { break };
+        let (pb, pd) = (protrusion(&pts, b as usize)?, protrusion(&pts, d as usize)?);
+        pts.swap_remove(if pb <= pd { b } else { d } as usize);
     }
     Ok(pts)
 }
