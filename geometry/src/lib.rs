@@ -40,8 +40,8 @@ pub use mass::{
     tetrahedron_mass_properties,
 };
 pub use mesher::{
-    MeshOptions, MeshQuality, circumradius, equivalent_diameter, mesh_convex, mesh_quality,
-    radius_ratio,
+    MeshOptions, MeshQuality, circumradius, equivalent_diameter, mesh_convex, mesh_many,
+    mesh_quality, radius_ratio,
 };
 pub use predicates::{insphere, orient3d};
 pub use rock::{RockShape, SizeDistribution, generate_rock, principal_extents};

@@ -431,3 +431,25 @@ fn finish(points: Vec<Point>, tets: Vec<[u32; 4]>) -> Result<TetMesh> {
     }
     Ok(TetMesh { nodes, tets: out })
 }
+
+/// Meshes many rocks in parallel (rayon); rock i uses seed `options.seed + i`, so the
+/// result is the same whatever the thread count.
+pub fn mesh_many(
+    rocks: &[ConvexPolyhedron],
+    options: &MeshOptions,
+) -> Vec<Result<(TetMesh, MeshQuality)>> {
+    use rayon::prelude::*;
+    rocks
+        .par_iter()
+        .enumerate()
+        .map(|(i, r)| {
+            mesh_convex(
+                r,
+                &MeshOptions {
+                    seed: options.seed.wrapping_add(i as u64),
+                    ..*options
+                },
+            )
+        })
+        .collect()
+}
