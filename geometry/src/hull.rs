@@ -41,6 +41,17 @@ fn make_face(points: &[Point], v: [u32; 3]) -> Face {
     }
 }
 
+/// Outside by more than `tol` (float distance) and strictly outside (exact).
+fn outside_by(points: &[Point], f: &Face, p: Point, tol: f64) -> bool {
+    if tol > 0.0 {
+        let d = dot(f.normal, sub(p, points[f.v[0] as usize]));
+        if d <= tol * norm(f.normal) {
+            return false;
+        }
+    }
+    outside_of(points, f, p)
+}
+
 fn outside_of(points: &[Point], f: &Face, p: Point) -> bool {
     orient3d(
         points[f.v[0] as usize],
@@ -54,6 +65,26 @@ fn outside_of(points: &[Point], f: &Face, p: Point) -> bool {
 ///
 /// Errors: a non-finite coordinate, fewer than 4 distinct points, or all points coplanar.
 pub fn convex_hull(points: &[Point], context: &str) -> Result<ConvexPolyhedron> {
+    simplified_hull(points, 0.0, context)
+}
+
+/// Inner approximation of the convex hull: quickhull that ignores points less than
+/// `tolerance_m` outside the current face, so every hull vertex is an input point and
+/// (up to the quickhull order) no input point lies more than ~`tolerance_m` outside the
+/// result. `tolerance_m = 0` is the exact hull. This is how a scan of millions of points
+/// becomes a hull coarse enough to mesh at l_e = 0.22.
+pub fn simplified_hull(
+    points: &[Point],
+    tolerance_m: f64,
+    context: &str,
+) -> Result<ConvexPolyhedron> {
+    if !(tolerance_m >= 0.0 && tolerance_m.is_finite()) {
+        return Err(GeometryError::InvalidParameter {
+            name: "tolerance_m",
+            value: tolerance_m,
+            expected: "a finite tolerance >= 0 m",
+        });
+    }
     check_finite(points, context)?;
     let degenerate = |reason: String| GeometryError::Degenerate {
         context: context.to_string(),
@@ -138,7 +169,10 @@ pub fn convex_hull(points: &[Point], context: &str) -> Result<ConvexPolyhedron> 
         if [i0, i1, i2, i3].contains(&i) {
             continue;
         }
-        if let Some(f) = faces.iter_mut().find(|f| outside_of(points, f, p)) {
+        if let Some(f) = faces
+            .iter_mut()
+            .find(|f| outside_by(points, f, p, tolerance_m))
+        {
             f.outside.push(i);
         }
     }
@@ -252,7 +286,7 @@ pub fn convex_hull(points: &[Point], context: &str) -> Result<ConvexPolyhedron> 
             let pq = points[q as usize];
             if let Some(&g) = new_faces
                 .iter()
-                .find(|&&g| outside_of(points, &faces[g as usize], pq))
+                .find(|&&g| outside_by(points, &faces[g as usize], pq, tolerance_m))
             {
                 faces[g as usize].outside.push(q);
             }
@@ -282,6 +316,38 @@ pub fn convex_hull(points: &[Point], context: &str) -> Result<ConvexPolyhedron> 
         vertices,
         faces: out_faces,
     })
+}
+
+/// The finest [`simplified_hull`] with at most `max_vertices` vertices: the tolerance
+/// starts at 0.1 % of the exact hull's largest bounding-box extent and grows by 25 %
+/// steps until the vertex count fits. For meshing a scan at l_e, `max_vertices ≈ 1.2 / l_e²` keeps the
+/// surface as fine as the elements (25 at 0.22).
+pub fn coarse_hull(
+    points: &[Point],
+    max_vertices: usize,
+    context: &str,
+) -> Result<ConvexPolyhedron> {
+    let exact = convex_hull(points, context)?;
+    if exact.vertices.len() <= max_vertices.max(4) {
+        return Ok(exact);
+    }
+    let mut lo = [f64::MAX; 3];
+    let mut hi = [f64::MIN; 3];
+    for p in &exact.vertices {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
+    let mut tol = 1e-3 * extent;
+    loop {
+        let h = simplified_hull(&exact.vertices, tol, context)?;
+        if h.vertices.len() <= max_vertices.max(4) || tol > extent {
+            return Ok(h);
+        }
+        tol *= 1.25;
+    }
 }
 
 fn link_all(faces: &mut [Face]) {
@@ -367,6 +433,52 @@ mod tests {
         let v = h.vertices.len() as i64;
         let e = h.edges().len() as i64;
         assert_eq!(v - e + h.faces.len() as i64, 2);
+    }
+
+    /// A simplified hull of a dense noisy sphere: far fewer vertices, every point within
+    /// ~tolerance outside it (checked at 2× the tolerance), and an inner approximation.
+    #[test]
+    fn simplified_hull_of_dense_sphere() {
+        let mut s = 3u64;
+        let mut pts = Vec::new();
+        while pts.len() < 20_000 {
+            let p = [
+                2.0 * lcg(&mut s) - 1.0,
+                2.0 * lcg(&mut s) - 1.0,
+                2.0 * lcg(&mut s) - 1.0,
+            ];
+            let r = dot(p, p).sqrt();
+            if r > 0.1 && r < 1.0 {
+                pts.push(p.map(|x| x / r));
+            }
+        }
+        let exact = convex_hull(&pts, "s").unwrap();
+        let h = simplified_hull(&pts, 0.02, "s").unwrap();
+        assert!(
+            h.vertices.len() * 10 < exact.vertices.len(),
+            "{} vs {}",
+            h.vertices.len(),
+            exact.vertices.len()
+        );
+        check_closed_oriented(&h.faces).unwrap();
+        let mut worst = 0.0f64;
+        for f in &h.faces {
+            let [a, b, c] = f.map(|i| h.vertices[i as usize]);
+            let n = cross(sub(b, a), sub(c, a));
+            for p in &pts {
+                worst = worst.max(dot(n, sub(*p, a)) / norm(n));
+            }
+        }
+        assert!(worst < 0.04, "{worst}");
+        let v = h.mass_properties().unwrap().volume_m3;
+        assert!(v < exact.mass_properties().unwrap().volume_m3);
+        assert!(simplified_hull(&pts, -1.0, "s").is_err());
+        let c = coarse_hull(&pts, 25, "s").unwrap();
+        assert!(
+            c.vertices.len() <= 25 && c.vertices.len() >= 8,
+            "{}",
+            c.vertices.len()
+        );
     }
 
     /// Degenerate inputs are errors naming the context, never panics.

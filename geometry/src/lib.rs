@@ -30,7 +30,7 @@ mod types;
 pub use adjacency::{BoundaryFace, FaceAdjacency, SharedFace, face_adjacency};
 pub use dilation::{DilatedElement, dilate, dilate_tet, tet_incentre};
 pub use error::{GeometryError, Result};
-pub use hull::convex_hull;
+pub use hull::{coarse_hull, convex_hull, simplified_hull};
 pub use io::{
     MshMesh, MshVersion, msh_string, read_msh, read_obj, read_ply, read_stl, read_surface,
     stl_bytes, vtu_string, write_msh, write_stl, write_vtu,
@@ -44,5 +44,5 @@ pub use mesher::{
     mesh_quality, radius_ratio,
 };
 pub use predicates::{insphere, orient3d};
-pub use rock::{RockShape, SizeDistribution, generate_rock, principal_extents};
+pub use rock::{RockShape, SizeDistribution, fair_hull, generate_rock, principal_extents};
 pub use types::{ConvexPolyhedron, Point, TetMesh, TriMesh, signed_tet_volume};

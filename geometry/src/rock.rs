@@ -273,6 +273,21 @@ fn remove_flat_vertices(
     Ok(pts)
 }
 
+/// Fairs a convex polyhedron for meshing: removes hull vertices that protrude less than
+/// `min_protrusion_m` from the hull of the others, then vertices opposite hull edges
+/// whose faces' normals differ by less than `min_crease_deg` (see [`RockShape`]); such
+/// vertices make nearly flat hull edges, under which no tetrahedral mesh of the hull
+/// vertices avoids flat elements. Keeps at least 8 vertices. The result is the hull of
+/// the remaining vertices (an inner approximation of the input).
+pub fn fair_hull(
+    hull: &ConvexPolyhedron,
+    min_protrusion_m: f64,
+    min_crease_deg: f64,
+) -> Result<ConvexPolyhedron> {
+    let pts = remove_flat_vertices(hull.vertices.clone(), min_protrusion_m, min_crease_deg)?;
+    convex_hull(&pts, "fair_hull")
+}
+
 /// Extents `[L, I, S]` (descending) of a polyhedron along its principal axes of inertia:
 /// the box of those axes stands in for the oriented bounding box, so `I` is the sieve
 /// size used here.

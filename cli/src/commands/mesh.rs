@@ -5,7 +5,7 @@ use crate::output::OutDir;
 use anyhow::{Context, Result, bail};
 use krossa_geometry::{
     ConvexPolyhedron, MeshOptions, MshMesh, MshVersion, RockShape, convex_hull, dilate,
-    face_adjacency, generate_rock, mesh_convex, msh_string, principal_extents, radius_ratio,
+    coarse_hull, face_adjacency, generate_rock, mesh_convex, msh_string, principal_extents, radius_ratio,
     read_surface, stl_bytes, vtu_string,
 };
 use std::path::PathBuf;
@@ -38,6 +38,15 @@ pub struct MeshArgs {
     /// Dilation radius r_d in metres: each element's core is shrunk by it.
     #[arg(long, default_value_t = 0.0005)]
     pub dilation_m: f64,
+    /// Mesh the exact hull of an input scan. By default the hull is coarsened to at most
+    /// `--hull-vertices` vertices (an inner approximation, see `coarse_hull`) and scaled
+    /// about its centroid to the exact hull's volume (so the rock keeps its mass), so
+    /// that l_e is reachable; `quality.json` reports the exact scan hull beside it.
+    #[arg(long)]
+    pub exact_hull: bool,
+    /// Most hull vertices of a coarsened scan hull (default round(1 / l_e²), 21 at 0.22).
+    #[arg(long)]
+    pub hull_vertices: Option<usize>,
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
@@ -63,6 +72,8 @@ struct Quality {
     min_inradius_m: f64,
     sieve_size_m: f64,
     hull_vertices: usize,
+    scan_hull_volume_m3: Option<f64>,
+    scan_hull_vertices: Option<usize>,
 }
 
 fn scaled_to(hull: ConvexPolyhedron, size_m: Option<f64>) -> Result<ConvexPolyhedron> {
@@ -77,11 +88,28 @@ fn scaled_to(hull: ConvexPolyhedron, size_m: Option<f64>) -> Result<ConvexPolyhe
 
 /// Runs `krossa mesh`.
 pub fn run(args: &MeshArgs) -> Result<()> {
+    let mut scan = None;
     let (hull, source) = match (&args.input, args.generate) {
         (Some(path), false) => {
+            let name = path.display().to_string();
             let surface = read_surface(path)?;
-            let hull = convex_hull(&surface.vertices, &path.display().to_string())?;
-            (scaled_to(hull, args.size_m)?, path.display().to_string())
+            let hull = scaled_to(convex_hull(&surface.vertices, &name)?, args.size_m)?;
+            let scan_volume = hull.mass_properties()?.volume_m3;
+            scan = Some((scan_volume, hull.vertices.len()));
+            let hull = if args.exact_hull {
+                hull
+            } else {
+                let max_vertices = args
+                    .hull_vertices
+                    .unwrap_or((1.0 / (args.element_size * args.element_size)).round() as usize);
+                let coarse = coarse_hull(&hull.vertices, max_vertices, &name)?;
+                // Same volume (so mass) as the scan: scale about the centroid.
+                let m = coarse.mass_properties()?;
+                let f = (scan_volume / m.volume_m3).cbrt();
+                let c = m.centroid_m;
+                coarse.scaled_about([c.x, c.y, c.z], f)
+            };
+            (hull, name)
         }
         (None, true) => {
             let shape = RockShape {
@@ -135,6 +163,8 @@ pub fn run(args: &MeshArgs) -> Result<()> {
         min_inradius_m: inradius.iter().copied().fold(f64::INFINITY, f64::min),
         sieve_size_m: principal_extents(&hull)?[1],
         hull_vertices: hull.vertices.len(),
+        scan_hull_volume_m3: scan.map(|s| s.0),
+        scan_hull_vertices: scan.map(|s| s.1),
     };
     let mut out = OutDir::new(&args.out)?;
     out.add("rock.msh", msh_string(&msh, MshVersion::V4_1))?;
@@ -154,4 +184,65 @@ pub fn run(args: &MeshArgs) -> Result<()> {
     out.add_json("quality.json", &report)?;
     out.commit()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(out: PathBuf) -> MeshArgs {
+        MeshArgs {
+            input: None,
+            generate: true,
+            seed: 2,
+            size_m: Some(0.1),
+            elongation: 0.75,
+            flatness: 0.8,
+            element_size: 0.22,
+            dilation_m: 0.0005,
+            exact_hull: false,
+            hull_vertices: None,
+            out,
+        }
+    }
+
+    /// Generated rock → files; its hull.stl fed back as a scan → a mesh of the same volume
+    /// (the STL is f32: 1e-6 relative) whose report has the fields.
+    #[test]
+    fn generate_then_mesh_the_stl() {
+        let dir = std::env::temp_dir().join(format!("krossa-mesh-cmd-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        run(&args(dir.join("gen"))).unwrap();
+        let q: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("gen/quality.json")).unwrap()).unwrap();
+        for key in [
+            "elements",
+            "nodes",
+            "bonded_faces",
+            "volume_m3",
+            "hull_volume_m3",
+            "min_radius_ratio",
+            "mean_radius_ratio",
+            "mean_relative_element_size",
+        ] {
+            assert!(q.get(key).is_some(), "missing {key}");
+        }
+        assert!(q["min_radius_ratio"].as_f64().unwrap() >= 0.1);
+        let read = krossa_geometry::read_msh(&dir.join("gen/rock.msh")).unwrap();
+        assert_eq!(read.tet_mesh.tets.len() as u64, q["elements"].as_u64().unwrap());
+        let mut scan = args(dir.join("scan"));
+        scan.generate = false;
+        scan.size_m = None;
+        scan.input = Some(dir.join("gen/hull.stl"));
+        run(&scan).unwrap();
+        let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("scan/quality.json")).unwrap()).unwrap();
+        let (v0, v1) = (q["hull_volume_m3"].as_f64().unwrap(), s["hull_volume_m3"].as_f64().unwrap());
+        assert!((v1 / v0 - 1.0).abs() < 1e-6, "{v0} {v1}");
+        let mut bad = args(dir.join("bad"));
+        bad.element_size = 1.0;
+        assert!(run(&bad).unwrap_err().to_string().contains("relative_element_size"));
+        bad.element_size = 0.22;
+        bad.dilation_m = 0.05;
+        assert!(run(&bad).unwrap_err().to_string().contains("dilation radius"));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
