@@ -5,8 +5,9 @@
 
 use std::time::Instant;
 
-use criterion::{Criterion, black_box};
+use criterion::Criterion;
 use krossa_geometry::{MeshOptions, RockShape, convex_hull, generate_rock, mesh_convex, mesh_many};
+use std::hint::black_box;
 
 /// 10⁶ points of a noisy ellipsoid surface (a laser scan of a 100 mm rock, 0.5 mm noise).
 fn scan_points(n: usize) -> Vec<[f64; 3]> {
