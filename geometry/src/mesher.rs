@@ -11,19 +11,23 @@
 //! tetrahedron with element e's mean edge length h̄_e, which equals the volume reading for
 //! regular elements and exceeds it for real ones.
 //!
-//! **Method.** Points = the hull vertices + a body-centred-cubic (BCC) lattice of interior
-//! points at cube side `a = k_a l_e D` (BCC's Delaunay cells are well-shaped
-//! disphenoids), offset by a seeded random shift, with lattice points closer than
-//! `0.3 a` to a hull face plane dropped. Bowyer-Watson with exact predicates
-//! ([`crate::delaunay`]) tetrahedralises them; since the domain is convex and every point
-//! is inside or on the hull, the Delaunay tetrahedra fill the hull exactly. **Sliver
-//! repair:** while an element has radius ratio below the target, its interior (lattice)
-//! corners are removed and the set is retriangulated (at most a few rounds); slivers
-//! spanned by four hull vertices cannot be repaired this way and are reported in the
-//! quality figures. When the worst element still fails the target, up to three other
-//! lattice offsets are tried and the best mesh kept. The spacing factor `k_a` is a constant calibrated on generated rocks
-//! so that the median measured l_e matches the target (the surface, fixed by the hull
-//! vertices, makes the figure vary from rock to rock; it is reported per mesh).
+//! **Method.** Points = the hull vertices + one point under each hull facet (inward by
+//! ¼–½ lattice side) + a body-centred-cubic (BCC) lattice of interior points at cube side
+//! `a = k_a l_e D` (BCC's Delaunay cells are well-shaped disphenoids), offset by a seeded
+//! random shift, keeping points at least `0.3 a` inside every hull face plane and `0.5 a`
+//! apart. Bowyer-Watson with exact predicates (`delaunay`) tetrahedralises them; since
+//! the domain is convex and every point is inside the hull, the tetrahedra fill the hull
+//! exactly. **Sliver repair**, in rounds (at most 6): flips (2-3 and edge removal, see
+//! `improve`), smoothing of the interior points, flips again; then the interior corners
+//! of elements still below the target radius ratio are dropped, and under each bad
+//! element spanned by four hull vertices (a nearly flat hull edge) a point is added
+//! inside the rock for the next round's flips to use. The round with the best worst
+//! element is kept. When that still fails the target, up to three other lattice offsets
+//! are tried and the best mesh kept, so a mesh is always returned and its
+//! [`MeshQuality::min_radius_ratio`] says how good it is. The spacing factor `k_a` is a
+//! constant calibrated on generated rocks so that the median l_e matches the target (the
+//! surface, fixed by the hull vertices, makes the figure vary from rock to rock; it is
+//! reported per mesh).
 //!
 //! **Radius ratio** `ρ = 3 r_in / R_circ` (1 for the regular tetrahedron, 0 for a flat one).
 //!
@@ -45,7 +49,8 @@ use crate::types::{ConvexPolyhedron, Point, TetMesh, cross, dot, norm, signed_te
 pub struct MeshOptions {
     /// Target relative element size l_e, in (0, 1).
     pub relative_element_size: f64,
-    /// Radius ratio below which the sliver repair acts.
+    /// Radius ratio below which the sliver repair acts (default 0.12, above the 0.1 floor
+    /// asked of generated rocks).
     pub min_radius_ratio: f64,
     /// Seed of the lattice offset.
     pub seed: u64,
