@@ -25,6 +25,17 @@ fn main() {
         sizes.push(q.mean_relative_element_size);
     }
     let el = t.elapsed();
+    let bad: Vec<(u64, f64)> = minrr
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| **r < 0.1)
+        .map(|(i, r)| (i as u64, *r))
+        .collect();
+    println!(
+        "rocks below radius ratio 0.1: {} {:?}",
+        bad.len(),
+        &bad[..bad.len().min(20)]
+    );
     counts.sort();
     minrr.sort_by(f64::total_cmp);
     sizes.sort_by(f64::total_cmp);

@@ -154,7 +154,7 @@ const REGULAR_EDGE_TO_DIAMETER: f64 = 0.608_291_446_7;
 
 /// Lattice side per (l_e D): calibrated on generated rocks so that the mean relative size
 /// comes out near l_e before the one-step correction.
-const LATTICE_FACTOR: f64 = 1.65;
+const LATTICE_FACTOR: f64 = 1.6;
 
 fn splitmix(state: &mut u64) -> f64 {
     *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);

@@ -9,13 +9,15 @@
 //! - flatness ratio = `S / I` (1 = not flat).
 //!
 //! **Shape.** `n` points (seeded, `vertex_count` range) on the unit sphere with radii in
-//! `[1 − radial_jitter, 1]` give an angular convex hull with 2n − 4 facets, like a
-//! crushed stone. The hull is scaled per axis to extents `(L/I, 1, S/I)`, vertices that
-//! protrude less than `min_protrusion` from the hull of the others are removed (they
-//! would make nearly flat hull edges), the rest is rotated by a uniformly random
-//! rotation, centred on its centroid and scaled so that its sieve size — the
-//! second-largest extent along its principal axes of inertia ([`principal_extents`]) —
-//! is exactly the one asked for.
+//! `[1 − radial_jitter, 1]` give an angular convex hull, like a crushed stone. The hull is
+//! scaled per axis to extents `(L/I, 1, S/I)` and vertices that protrude less than
+//! `min_protrusion` from the hull of the others are removed. A sample with a hull edge
+//! flatter than `min_crease_deg` (angle between the two face normals) is redrawn, up to
+//! 32 times, then faired by removing vertices at flat edges: nearly flat hull edges
+//! force flat tetrahedra on any mesh of the hull vertices. The rock is then rotated by a
+//! uniformly random rotation, centred on its centroid and scaled so that its sieve size —
+//! the second-largest extent along its principal axes of inertia ([`principal_extents`])
+//! — is exactly the one asked for.
 //!
 //! **Invariant:** the same shape parameters and seed give the same rock, bit for bit.
 
@@ -61,7 +63,7 @@ impl Default for RockShape {
             elongation: 0.75,
             flatness: 0.8,
             ratio_spread: 0.05,
-            vertex_count: (16, 24),
+            vertex_count: (12, 18),
             radial_jitter: 0.15,
             min_protrusion: 0.15,
             min_crease_deg: 15.0,
@@ -122,22 +124,6 @@ impl RockShape {
 pub fn generate_rock(shape: &RockShape, seed: u64) -> Result<ConvexPolyhedron> {
     shape.validate()?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let n = rng.random_range(shape.vertex_count.0..=shape.vertex_count.1);
-    let mut pts: Vec<Point> = Vec::with_capacity(n);
-    while pts.len() < n {
-        let v = Vector3::new(
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0f64..1.0),
-        );
-        let r2 = v.norm_squared();
-        if !(1e-6..=1.0).contains(&r2) {
-            continue;
-        }
-        let r = 1.0 - shape.radial_jitter * rng.random_range(0.0..1.0);
-        let p = v * (r / r2.sqrt());
-        pts.push([p.x, p.y, p.z]);
-    }
     let spread = |rng: &mut ChaCha8Rng, x: f64| {
         let s = if shape.ratio_spread > 0.0 {
             rng.random_range(-shape.ratio_spread..=shape.ratio_spread)
@@ -148,23 +134,55 @@ pub fn generate_rock(shape: &RockShape, seed: u64) -> Result<ConvexPolyhedron> {
     };
     let elongation = spread(&mut rng, shape.elongation);
     let flatness = spread(&mut rng, shape.flatness);
-    // Scale to the target box (unit box extents → L, I, S), in sieve-size units.
-    let hull = convex_hull(&pts, "rock generator")?;
-    let mut lo = [f64::MAX; 3];
-    let mut hi = [f64::MIN; 3];
-    for p in &hull.vertices {
-        for k in 0..3 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
+    // Sample, scale to the target box (unit box extents → L, I, S, in sieve-size units)
+    // and drop barely protruding vertices; accept the first sample without a hull edge
+    // flatter than `min_crease_deg`, else (after 32 tries) fair the last one by removing
+    // vertices at flat edges.
+    let target = [1.0 / elongation, 1.0, flatness];
+    let mut pts: Vec<Point> = Vec::new();
+    for attempt in 0..32 {
+        let n = rng.random_range(shape.vertex_count.0..=shape.vertex_count.1);
+        let mut sample: Vec<Point> = Vec::with_capacity(n);
+        while sample.len() < n {
+            let v = Vector3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0f64..1.0),
+            );
+            let r2 = v.norm_squared();
+            if !(1e-6..=1.0).contains(&r2) {
+                continue;
+            }
+            let r = 1.0 - shape.radial_jitter * rng.random_range(0.0..1.0);
+            let p = v * (r / r2.sqrt());
+            sample.push([p.x, p.y, p.z]);
+        }
+        let hull = convex_hull(&sample, "rock generator")?;
+        let mut lo = [f64::MAX; 3];
+        let mut hi = [f64::MIN; 3];
+        for p in &hull.vertices {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        let boxed: Vec<Point> = hull
+            .vertices
+            .iter()
+            .map(|p| {
+                [0, 1, 2].map(|k| (p[k] - 0.5 * (lo[k] + hi[k])) * target[k] / (hi[k] - lo[k]))
+            })
+            .collect();
+        pts = remove_flat_vertices(boxed, shape.min_protrusion, 0.0)?;
+        let flattest =
+            flattest_edge(&pts)?.map_or(180.0, |(c, _, _)| c.clamp(-1.0, 1.0).acos().to_degrees());
+        if flattest >= shape.min_crease_deg {
+            break;
+        }
+        if attempt == 31 {
+            pts = remove_flat_vertices(pts, shape.min_protrusion, shape.min_crease_deg)?;
         }
     }
-    let target = [1.0 / elongation, 1.0, flatness];
-    let boxed: Vec<Point> = hull
-        .vertices
-        .iter()
-        .map(|p| [0, 1, 2].map(|k| (p[k] - 0.5 * (lo[k] + hi[k])) * target[k] / (hi[k] - lo[k])))
-        .collect();
-    let pts = remove_flat_vertices(boxed, shape.min_protrusion, shape.min_crease_deg)?;
     let rotation = random_rotation(&mut rng);
     let rotated: Vec<Point> = pts
         .iter()
@@ -237,40 +255,56 @@ fn remove_flat_vertices(
     let cos_min = min_crease_deg.to_radians().cos();
     while pts.len() > 8 {
         let hull = convex_hull(&pts, "rock generator")?;
-        pts = hull.vertices.clone();
-        let normal = |f: &[u32; 3]| {
-            let [a, b, c] = f.map(|k| pts[k as usize]);
-            let n = cross(sub(b, a), sub(c, a));
-            let l = norm(n);
-            [n[0] / l, n[1] / l, n[2] / l]
+        pts = hull.vertices;
+        let Some((c, b, d)) = flattest_edge(&pts)? else {
+            break;
         };
-        // Directed edge → (face, opposite vertex).
-        let mut edges: HashMap<(u32, u32), (usize, u32)> = HashMap::new();
-        for (fi, f) in hull.faces.iter().enumerate() {
-            for k in 0..3 {
-                edges.insert((f[k], f[(k + 1) % 3]), (fi, f[(k + 2) % 3]));
-            }
+        if c <= cos_min {
+            break;
         }
-        let mut flattest: Option<(f64, u32, u32)> = None;
-        for (&(a, b), &(fi, opp)) in &edges {
-            if a > b {
-                continue;
-            }
-            if let Some(&(fj, opp2)) = edges.get(&(b, a)) {
-                let c = dot(normal(&hull.faces[fi]), normal(&hull.faces[fj]));
-                if c > cos_min
-                    && flattest
-                        .is_none_or(|(best, x, y)| c > best || (c == best && (opp, opp2) < (x, y)))
-                {
-                    flattest = Some((c, opp, opp2));
-                }
-            }
-        }
-        let Some((_, b, d)) = flattest else { break };
         let (pb, pd) = (protrusion(&pts, b as usize)?, protrusion(&pts, d as usize)?);
         pts.swap_remove(if pb <= pd { b } else { d } as usize);
     }
     Ok(pts)
+}
+
+/// The flattest hull edge of `pts` (whose hull vertices they must be): the cosine of the
+/// angle between its two faces' normals and the two vertices opposite it.
+fn flattest_edge(pts: &[Point]) -> Result<Option<(f64, u32, u32)>> {
+    let hull = convex_hull(pts, "rock generator")?;
+    let normal = |f: &[u32; 3]| {
+        let [a, b, c] = f.map(|k| hull.vertices[k as usize]);
+        let n = cross(sub(b, a), sub(c, a));
+        let l = norm(n);
+        [n[0] / l, n[1] / l, n[2] / l]
+    };
+    // Map the opposite vertices back to indices of `pts` (the hull may reorder them).
+    let index_of = |v: u32| -> u32 {
+        let p = hull.vertices[v as usize];
+        pts.iter().position(|q| *q == p).unwrap_or(0) as u32
+    };
+    let mut edges: HashMap<(u32, u32), (usize, u32)> = HashMap::new();
+    for (fi, f) in hull.faces.iter().enumerate() {
+        for k in 0..3 {
+            edges.insert((f[k], f[(k + 1) % 3]), (fi, f[(k + 2) % 3]));
+        }
+    }
+    let mut keys: Vec<&(u32, u32)> = edges.keys().collect();
+    keys.sort_unstable();
+    let mut flattest: Option<(f64, u32, u32)> = None;
+    for &&(a, b) in &keys {
+        if a > b {
+            continue;
+        }
+        let (fi, opp) = edges[&(a, b)];
+        if let Some(&(fj, opp2)) = edges.get(&(b, a)) {
+            let c = dot(normal(&hull.faces[fi]), normal(&hull.faces[fj]));
+            if flattest.is_none_or(|(best, _, _)| c > best) {
+                flattest = Some((c, index_of(opp), index_of(opp2)));
+            }
+        }
+    }
+    Ok(flattest)
 }
 
 /// Fairs a convex polyhedron for meshing: removes hull vertices that protrude less than
