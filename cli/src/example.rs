@@ -71,15 +71,15 @@ pub struct SyntheticSpec {
     pub breakage_amplitude: f64,
     /// Decay time of a breakage impulse.
     pub breakage_decay_s: f64,
-    /// White-noise standard deviation as a fraction of the radial force.
+    /// White-noise standard deviation as a fraction of the radial force (scaled by the material present).
     pub white_noise: f64,
     /// Rolling-resistance torque coefficient (torque = coefficient · F_r · radius).
     pub rolling_resistance: f64,
 }
 
 impl SyntheticSpec {
-    /// The defaults for a case: 12 s at 500 Hz, 290 rpm; one-sided 350 kN
-    /// peak radial force, even 300 kN mean.
+    /// The defaults for a case: 12 s at 500 Hz, 290 rpm; one-sided 300 kN
+    /// peak radial force, even 200 kN mean.
     pub fn new(case: FeedCase, seed: u64) -> Self {
         Self {
             case,
@@ -88,8 +88,8 @@ impl SyntheticSpec {
             rate_hz: 500.0,
             eccentric_rpm: 290.0,
             radial_force_n: match case {
-                FeedCase::OneSided => 350e3,
-                FeedCase::Even => 300e3,
+                FeedCase::OneSided => 300e3,
+                FeedCase::Even => 200e3,
             },
             axial_ratio: 0.7,
             lever_radius_m: 0.55,
@@ -169,7 +169,7 @@ pub fn synthetic(spec: &SyntheticSpec) -> Record {
             breakage += spec.breakage_amplitude * exp1(&mut rng);
         }
         let noise = spec.white_noise * normal(&mut rng);
-        let radial = spec.radial_force_n * (presence * (1.0 + breakage) + noise).max(0.0);
+        let radial = spec.radial_force_n * (presence * (1.0 + breakage + noise)).max(0.0);
         let axial = spec.axial_ratio * radial;
         let (s, c) = phi.sin_cos();
         let force = [-radial * c, -radial * s, -axial];

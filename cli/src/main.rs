@@ -23,6 +23,10 @@ enum Command {
     Spectrum(commands::spectrum::SpectrumArgs),
     /// Write built-in example inputs.
     Example(commands::example::ExampleArgs),
+    /// Run a DEM scenario (TOML): frames, wall-force series, checkpoints.
+    Run(commands::run::RunArgs),
+    /// DEM throughput benchmark: element-steps/s for loose-element and rigid-hull beds.
+    Bench(commands::bench::BenchArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -33,6 +37,8 @@ fn main() -> std::process::ExitCode {
         Command::Fatigue(a) => commands::fatigue::run(a),
         Command::Spectrum(a) => commands::spectrum::run(a),
         Command::Example(a) => commands::example::run(a),
+        Command::Run(a) => commands::run::run(a),
+        Command::Bench(a) => commands::bench::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

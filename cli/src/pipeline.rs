@@ -310,7 +310,7 @@ pub fn write_shaft(
 
 /// Cone of influence as the lowest reliable frequency at each time.
 fn coi_frequency(sc: &loads::Scalogram) -> Vec<f64> {
-    sc.coi_hz.clone()
+    sc.coi_min_frequency_hz()
 }
 
 /// How a stress signal's residue is closed.
@@ -366,7 +366,7 @@ pub fn assess_signal(
 
 /// A round bin width near `max / 40`.
 pub fn nice_width(max: f64) -> f64 {
-    if !(max > 0.0) {
+    if max.is_nan() || max <= 0.0 {
         return 1.0;
     }
     let raw = max / 40.0;
@@ -541,9 +541,10 @@ pub fn write_fatigue(
     ranges.sort_by(|a, b| b.0.total_cmp(&a.0));
     let mut cum = 0.0;
     let (mut sn, mut ss) = (Vec::new(), Vec::new());
+    let floor = 0.25 * opts.curve.delta_l_pa();
     for (r, c) in ranges {
-        if r <= 0.0 {
-            continue;
+        if r * opts.curve.gamma_ff() < floor {
+            break;
         }
         cum += c * scale;
         sn.push(cum);
@@ -583,6 +584,8 @@ pub fn write_fatigue(
             log_x: true,
             log_y: true,
             steps: vec![false, true],
+            y_floor: Some(floor * 1e-6),
+            legend_lower_left: true,
             ..Default::default()
         },
     )?;

@@ -94,6 +94,10 @@ pub struct LinePlot<'a> {
     pub log_y: bool,
     /// Draw the series as steps (staircase) instead of straight segments.
     pub steps: Vec<bool>,
+    /// Lower limit of the y axis (values below are clipped from view).
+    pub y_floor: Option<f64>,
+    /// Put the legend in the lower left corner instead of the upper right.
+    pub legend_lower_left: bool,
 }
 
 fn bounds(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
@@ -150,7 +154,13 @@ impl LinePlot<'_> {
                 x1 = last;
             }
         }
-        ((x0, x1), bounds(ys, self.log_y))
+        let (mut y0, y1) = bounds(ys, self.log_y);
+        if let Some(floor) = self.y_floor
+            && floor < y1
+        {
+            y0 = y0.max(floor);
+        }
+        ((x0, x1), (y0, y1))
     }
 
     fn draw_on<DB, X, Y>(&self, root: &DrawingArea<DB, Shift>, x: X, y: Y) -> Result<()>
@@ -170,10 +180,23 @@ impl LinePlot<'_> {
             .y_label_area_size(90)
             .build_cartesian_2d(x, y)
             .map_err(err)?;
+        let log_label = |v: &f64| {
+            let e = v.log10();
+            if (e - e.round()).abs() < 1e-9 && e.abs() >= 3.0 {
+                format!("1e{}", e.round())
+            } else {
+                format!("{v}")
+            }
+        };
+        let plain_label = |v: &f64| format!("{v}");
+        let x_fmt: &dyn Fn(&f64) -> String = if self.log_x { &log_label } else { &plain_label };
+        let y_fmt: &dyn Fn(&f64) -> String = if self.log_y { &log_label } else { &plain_label };
         chart
             .configure_mesh()
             .x_desc(&self.x_label)
             .y_desc(&self.y_label)
+            .x_label_formatter(x_fmt)
+            .y_label_formatter(y_fmt)
             .label_style(("sans-serif", 16))
             .axis_desc_style(("sans-serif", 18))
             .draw()
@@ -244,7 +267,11 @@ impl LinePlot<'_> {
             .label_font(("sans-serif", 16))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperRight)
+            .position(if self.legend_lower_left {
+                SeriesLabelPosition::LowerLeft
+            } else {
+                SeriesLabelPosition::UpperRight
+            })
             .draw()
             .map_err(err)?;
         Ok(())
