@@ -8,13 +8,12 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum GeometryError {
     /// The file could not be opened, read or written.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Io {
         /// The file.
         path: PathBuf,
-        /// The operating-system error.
-        #[source]
-        source: std::io::Error,
+        /// The operating-system error (shown in the message, so not chained as a source).
+        error: std::io::Error,
     },
     /// A file's content does not follow its format.
     #[error("{path}: {place}: expected {expected}, found {found}")]

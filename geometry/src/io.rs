@@ -17,10 +17,10 @@ use std::path::Path;
 use crate::error::{GeometryError, Result};
 use crate::types::{Point, TetMesh, TriMesh, check_finite, signed_tet_volume};
 
-fn io_err(path: &Path, source: std::io::Error) -> GeometryError {
+fn io_err(path: &Path, error: std::io::Error) -> GeometryError {
     GeometryError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     }
 }
 
