@@ -239,18 +239,28 @@ fn remove_flat_vertices(
 ) -> Result<Vec<Point>> {
     let hull = convex_hull(&pts, "rock generator")?;
     let mut pts = hull.vertices;
+    // Lazy greedy: a vertex's protrusion only grows as other vertices go (its hull of the
+    // others shrinks), so cached values are lower bounds; only the smallest is refreshed.
+    let mut cached: Vec<f64> = (0..pts.len())
+        .map(|i| protrusion(&pts, i))
+        .collect::<Result<_>>()?;
+    let mut fresh = vec![true; pts.len()];
     while pts.len() > 8 {
-        let mut worst = (f64::INFINITY, 0usize);
-        for i in 0..pts.len() {
-            let pr = protrusion(&pts, i)?;
-            if pr < worst.0 {
-                worst = (pr, i);
-            }
+        let i = (0..pts.len())
+            .min_by(|&a, &b| cached[a].total_cmp(&cached[b]))
+            .unwrap_or(0);
+        if !fresh[i] {
+            cached[i] = protrusion(&pts, i)?;
+            fresh[i] = true;
+            continue;
         }
-        if worst.0 >= min_protrusion {
+        if cached[i] >= min_protrusion {
             break;
         }
-        pts.swap_remove(worst.1);
+        pts.swap_remove(i);
+        cached.swap_remove(i);
+        fresh.swap_remove(i);
+        fresh.iter_mut().for_each(|f| *f = false);
     }
     let cos_min = min_crease_deg.to_radians().cos();
     while pts.len() > 8 {
