@@ -23,6 +23,8 @@ enum Command {
     Spectrum(commands::spectrum::SpectrumArgs),
     /// Write built-in example inputs.
     Example(commands::example::ExampleArgs),
+    /// Rock scan or generated rock → convex hull → bonded tetrahedral elements (MSH, VTU, quality).
+    Mesh(commands::mesh::MeshArgs),
     /// Run a DEM scenario (TOML): frames, wall-force series, checkpoints.
     Run(commands::run::RunArgs),
     /// DEM throughput benchmark: element-steps/s for loose-element and rigid-hull beds.
@@ -37,6 +39,7 @@ fn main() -> std::process::ExitCode {
         Command::Fatigue(a) => commands::fatigue::run(a),
         Command::Spectrum(a) => commands::spectrum::run(a),
         Command::Example(a) => commands::example::run(a),
+        Command::Mesh(a) => commands::mesh::run(a),
         Command::Run(a) => commands::run::run(a),
         Command::Bench(a) => commands::bench::run(a),
     };

@@ -4,6 +4,7 @@ pub mod bench;
 pub mod chain;
 pub mod example;
 pub mod fatigue;
+pub mod mesh;
 pub mod run;
 pub mod shaft;
 pub mod spectrum;
