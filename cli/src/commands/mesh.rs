@@ -4,9 +4,9 @@
 use crate::output::OutDir;
 use anyhow::{Context, Result, bail};
 use krossa_geometry::{
-    ConvexPolyhedron, MeshOptions, MshMesh, MshVersion, RockShape, convex_hull, dilate,
-    coarse_hull, face_adjacency, generate_rock, mesh_convex, msh_string, principal_extents, radius_ratio,
-    read_surface, stl_bytes, vtu_string,
+    ConvexPolyhedron, MeshOptions, MshMesh, MshVersion, RockShape, coarse_hull, convex_hull,
+    dilate, face_adjacency, generate_rock, mesh_convex, msh_string, principal_extents,
+    radius_ratio, read_surface, stl_bytes, vtu_string,
 };
 use std::path::PathBuf;
 
@@ -14,7 +14,11 @@ use std::path::PathBuf;
 #[derive(Debug, Clone, clap::Args)]
 pub struct MeshArgs {
     /// Rock surface or point cloud to mesh (.stl, .obj, .ply), coordinates in metres.
-    #[arg(long, conflicts_with = "generate", required_unless_present = "generate")]
+    #[arg(
+        long,
+        conflicts_with = "generate",
+        required_unless_present = "generate"
+    )]
     pub input: Option<PathBuf>,
     /// Generate a crushed-aggregate-like rock instead of reading one.
     #[arg(long)]
@@ -183,6 +187,23 @@ pub fn run(args: &MeshArgs) -> Result<()> {
     out.add("hull.stl", stl_bytes(&hull.to_trimesh()))?;
     out.add_json("quality.json", &report)?;
     out.commit()?;
+    println!(
+        "{}: {} elements, {} nodes, {} bonded faces; volume {:.6e} m3 (hull {:.6e}, rel. error {:.1e}); radius ratio min {:.3} mean {:.3}; l_e {:.3}",
+        report.source,
+        report.elements,
+        report.nodes,
+        report.bonded_faces,
+        report.volume_m3,
+        report.hull_volume_m3,
+        report.relative_volume_error,
+        report.min_radius_ratio,
+        report.mean_radius_ratio,
+        report.mean_relative_element_size
+    );
+    println!(
+        "wrote rock.msh, rock.vtu, hull.stl, quality.json to {}",
+        args.out.display()
+    );
     Ok(())
 }
 
@@ -213,7 +234,9 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("krossa-mesh-cmd-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         run(&args(dir.join("gen"))).unwrap();
-        let q: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("gen/quality.json")).unwrap()).unwrap();
+        let q: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("gen/quality.json")).unwrap())
+                .unwrap();
         for key in [
             "elements",
             "nodes",
@@ -228,21 +251,39 @@ mod tests {
         }
         assert!(q["min_radius_ratio"].as_f64().unwrap() >= 0.1);
         let read = krossa_geometry::read_msh(&dir.join("gen/rock.msh")).unwrap();
-        assert_eq!(read.tet_mesh.tets.len() as u64, q["elements"].as_u64().unwrap());
+        assert_eq!(
+            read.tet_mesh.tets.len() as u64,
+            q["elements"].as_u64().unwrap()
+        );
         let mut scan = args(dir.join("scan"));
         scan.generate = false;
         scan.size_m = None;
         scan.input = Some(dir.join("gen/hull.stl"));
         run(&scan).unwrap();
-        let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("scan/quality.json")).unwrap()).unwrap();
-        let (v0, v1) = (q["hull_volume_m3"].as_f64().unwrap(), s["hull_volume_m3"].as_f64().unwrap());
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("scan/quality.json")).unwrap())
+                .unwrap();
+        let (v0, v1) = (
+            q["hull_volume_m3"].as_f64().unwrap(),
+            s["hull_volume_m3"].as_f64().unwrap(),
+        );
         assert!((v1 / v0 - 1.0).abs() < 1e-6, "{v0} {v1}");
         let mut bad = args(dir.join("bad"));
         bad.element_size = 1.0;
-        assert!(run(&bad).unwrap_err().to_string().contains("relative_element_size"));
+        assert!(
+            run(&bad)
+                .unwrap_err()
+                .to_string()
+                .contains("relative_element_size")
+        );
         bad.element_size = 0.22;
         bad.dilation_m = 0.05;
-        assert!(run(&bad).unwrap_err().to_string().contains("dilation radius"));
+        assert!(
+            run(&bad)
+                .unwrap_err()
+                .to_string()
+                .contains("dilation radius")
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

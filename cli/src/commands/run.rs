@@ -29,19 +29,36 @@ pub struct RunArgs {
     pub resume: Option<PathBuf>,
 }
 
-fn write_frame(out: &Path, world: &mut World, frame: usize, frames: &mut Vec<(f64, usize)>) -> Result<()> {
+fn write_frame(
+    out: &Path,
+    world: &mut World,
+    frame: usize,
+    frames: &mut Vec<(f64, usize)>,
+) -> Result<()> {
     let t = world.time_s();
-    write_atomic(&out.join(format!("bodies_{frame:05}.vtu")), krossa_dem::bodies_vtu(world).as_bytes())?;
+    write_atomic(
+        &out.join(format!("bodies_{frame:05}.vtu")),
+        krossa_dem::bodies_vtu(world).as_bytes(),
+    )?;
     let forces = world.take_triangle_forces();
     for (w, wall) in world.walls().iter().enumerate() {
         let text = krossa_dem::wall_vtu(world, w, &forces[w]);
-        write_atomic(&out.join(format!("{}_{frame:05}.vtu", wall.name)), text.as_bytes())?;
+        write_atomic(
+            &out.join(format!("{}_{frame:05}.vtu", wall.name)),
+            text.as_bytes(),
+        )?;
     }
     frames.push((t, frame));
     let list = |stem: &str| -> Vec<(f64, String)> {
-        frames.iter().map(|&(t, k)| (t, format!("{stem}_{k:05}.vtu"))).collect()
+        frames
+            .iter()
+            .map(|&(t, k)| (t, format!("{stem}_{k:05}.vtu")))
+            .collect()
     };
-    write_atomic(&out.join("bodies.pvd"), krossa_dem::pvd_collection(&list("bodies")).as_bytes())?;
+    write_atomic(
+        &out.join("bodies.pvd"),
+        krossa_dem::pvd_collection(&list("bodies")).as_bytes(),
+    )?;
     for wall in world.walls() {
         let pvd = krossa_dem::pvd_collection(&list(&wall.name));
         write_atomic(&out.join(format!("{}.pvd", wall.name)), pvd.as_bytes())?;
@@ -53,10 +70,13 @@ fn write_frame(out: &Path, world: &mut World, frame: usize, frames: &mut Vec<(f6
 pub fn run(args: &RunArgs) -> Result<()> {
     let text = std::fs::read_to_string(&args.scenario)
         .with_context(|| format!("cannot read {}", args.scenario.display()))?;
-    let scenario = Scenario::from_toml(&text).with_context(|| format!("{}", args.scenario.display()))?;
-    let mut world = build_world(&scenario).with_context(|| format!("{}", args.scenario.display()))?;
+    let scenario =
+        Scenario::from_toml(&text).with_context(|| format!("{}", args.scenario.display()))?;
+    let mut world =
+        build_world(&scenario).with_context(|| format!("{}", args.scenario.display()))?;
     if let Some(path) = &args.resume {
-        let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+        let bytes =
+            std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
         world
             .restore_checkpoint(&bytes)
             .with_context(|| format!("{}", path.display()))?;
