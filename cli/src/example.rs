@@ -151,7 +151,11 @@ pub fn synthetic(spec: &SyntheticSpec) -> Record {
                     let w = spec.feed_half_width_rad;
                     // Sector of half-width w centred at φ = 0 (smooth edges).
                     let d = phi.sin().atan2(c).abs();
-                    if d < w { (PI * d / (2.0 * w)).cos().powf(1.5) } else { 0.0 }
+                    if d < w {
+                        (PI * d / (2.0 * w)).cos().powf(1.5)
+                    } else {
+                        0.0
+                    }
                 } else {
                     0.0
                 }
@@ -203,7 +207,10 @@ pub fn to_csv(spec: &SyntheticSpec, record: &Record) -> String {
         spec.rate_hz,
         spec.eccentric_rpm
     );
-    let _ = writeln!(s, "# force on the mantle (N) and moment about the pivot (N m), world frame, z up the crusher axis");
+    let _ = writeln!(
+        s,
+        "# force on the mantle (N) and moment about the pivot (N m), world frame, z up the crusher axis"
+    );
     s.push_str(&LOAD_COLUMNS.join(","));
     s.push('\n');
     for i in 0..record.time_s.len() {
@@ -251,8 +258,13 @@ mod tests {
             let f = a.force_n[i];
             let m = a.moment_nm[i];
             // r · M_bending = 0 ⇒ check M·F = r×F·F = 0 for the x, y part
-            let dot = m[0] * f[0] + m[1] * f[1] + (m[2] - spec.rolling_resistance * f[0].hypot(f[1]) * spec.lever_radius_m) * f[2];
-            assert!(dot.abs() <= 1e-6 * f[0].hypot(f[1]).powi(2).max(1.0), "{dot}");
+            let dot = m[0] * f[0]
+                + m[1] * f[1]
+                + (m[2] - spec.rolling_resistance * f[0].hypot(f[1]) * spec.lever_radius_m) * f[2];
+            assert!(
+                dot.abs() <= 1e-6 * f[0].hypot(f[1]).powi(2).max(1.0),
+                "{dot}"
+            );
         }
     }
 }

@@ -18,7 +18,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    fs::create_dir_all(&dir).with_context(|| format!("cannot create directory {}", dir.display()))?;
+    fs::create_dir_all(&dir)
+        .with_context(|| format!("cannot create directory {}", dir.display()))?;
     let name = path
         .file_name()
         .with_context(|| format!("{} is not a file path", path.display()))?;
@@ -65,8 +66,7 @@ impl OutDir {
             fs::remove_dir_all(&staging)
                 .with_context(|| format!("cannot clear {}", staging.display()))?;
         }
-        fs::create_dir(&staging)
-            .with_context(|| format!("cannot create {}", staging.display()))?;
+        fs::create_dir(&staging).with_context(|| format!("cannot create {}", staging.display()))?;
         Ok(Self {
             target: target.to_path_buf(),
             staging,
@@ -161,7 +161,8 @@ mod tests {
         let dir = scratch("commit");
         let mut out = OutDir::new(&dir).unwrap();
         out.add("a.csv", "x").unwrap();
-        out.add_json("s.json", &serde_json::json!({"k": 1})).unwrap();
+        out.add_json("s.json", &serde_json::json!({"k": 1}))
+            .unwrap();
         let files = out.commit().unwrap();
         assert_eq!(files.len(), 2);
         assert_eq!(fs::read_to_string(dir.join("a.csv")).unwrap(), "x");

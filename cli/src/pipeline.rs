@@ -37,7 +37,8 @@ pub fn read_loads(path: &Path) -> Result<loads::LoadSeries> {
 
 /// Reads a shaft model from TOML, naming the file and key on error.
 pub fn read_shaft(path: &Path) -> Result<loads::ShaftModel> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let shaft: loads::ShaftModel =
         toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     shaft
@@ -143,7 +144,12 @@ pub fn shaft_stage(
     let freqs = loads::log_frequencies(f0, f1.min(0.45 * fs), nf);
     let scalogram = loads::cwt_morlet(&centred, dt, &freqs, &opts.morlet)?;
     let magnitude_psd = &psd[0].1;
-    let peak = loads::peak_near(&magnitude_psd.frequency_hz, &magnitude_psd.value, opts.mark_hz, 0.5);
+    let peak = loads::peak_near(
+        &magnitude_psd.frequency_hz,
+        &magnitude_psd.value,
+        opts.mark_hz,
+        0.5,
+    );
     let band: Vec<f64> = magnitude_psd
         .frequency_hz
         .iter()
@@ -155,12 +161,19 @@ pub fn shaft_stage(
     let summary = ShaftSummary {
         samples: record.len(),
         rate_hz: fs,
-        max_normal_peak_pa: stress.max_normal_pa.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        max_normal_peak_pa: stress
+            .max_normal_pa
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max),
         max_normal_mean_pa: mean,
         eccentric_hz: opts.mark_hz,
         psd_peak_near_eccentric_hz: peak.as_ref().map(|p| p.frequency_hz),
         psd_peak_value: peak.as_ref().map(|p| p.value),
-        psd_peak_prominence: peak.as_ref().map(|p| p.value / level).filter(|v| v.is_finite()),
+        psd_peak_prominence: peak
+            .as_ref()
+            .map(|p| p.value / level)
+            .filter(|v| v.is_finite()),
     };
     Ok(ShaftResult {
         stress,
@@ -188,7 +201,12 @@ fn columns_csv(header: &[String], columns: &[&[f64]]) -> String {
 }
 
 /// Writes `stress.csv`, `psd.csv`, `scalogram.csv` and the three plots.
-pub fn write_shaft(out: &mut OutDir, result: &ShaftResult, opts: &SpectralOptions, label: &str) -> Result<()> {
+pub fn write_shaft(
+    out: &mut OutDir,
+    result: &ShaftResult,
+    opts: &SpectralOptions,
+    label: &str,
+) -> Result<()> {
     let stress = &result.stress;
     let mut header = vec!["time_s".to_string()];
     let mut cols: Vec<&[f64]> = vec![&stress.time_s];
@@ -231,15 +249,28 @@ pub fn write_shaft(out: &mut OutDir, result: &ShaftResult, opts: &SpectralOption
             x_label: "time (s)".into(),
             y_label: "stress (MPa)".into(),
             series: vec![
-                Series { name: "stress magnitude (max normal over θ)".into(), x: &stress.time_s, y: &magnitude },
-                Series { name: "von Mises (max over θ)".into(), x: &stress.time_s, y: &von_mises },
+                Series {
+                    name: "stress magnitude (max normal over θ)".into(),
+                    x: &stress.time_s,
+                    y: &magnitude,
+                },
+                Series {
+                    name: "von Mises (max over θ)".into(),
+                    x: &stress.time_s,
+                    y: &von_mises,
+                },
             ],
             ..Default::default()
         },
     )?;
     let p = &result.psd[0].1;
     let psd_mpa: Vec<f64> = p.value.iter().map(|v| v * 1e-12).collect();
-    let n_shown = p.frequency_hz.iter().take_while(|f| **f <= 60.0).count().max(2);
+    let n_shown = p
+        .frequency_hz
+        .iter()
+        .take_while(|f| **f <= 60.0)
+        .count()
+        .max(2);
     plot::render(
         out,
         "psd",
@@ -262,7 +293,10 @@ pub fn write_shaft(out: &mut OutDir, result: &ShaftResult, opts: &SpectralOption
         out,
         "scalogram",
         &HeatMap {
-            title: format!("Scalogram of the stress magnitude, cmor{}-{} ({label})", opts.morlet.bandwidth, opts.morlet.center),
+            title: format!(
+                "Scalogram of the stress magnitude, cmor{}-{} ({label})",
+                opts.morlet.bandwidth, opts.morlet.center
+            ),
             time_s: &sc.time_s,
             frequency_hz: &sc.frequency_hz,
             values: &values,
@@ -317,7 +351,8 @@ pub fn assess_signal(
     record_seconds: f64,
     opts: &FatigueOptions,
 ) -> Result<(Vec<fatigue::Cycle>, PointResult)> {
-    let cycles = fatigue::rainflow(signal, opts.residue).with_context(|| format!("column '{name}'"))?;
+    let cycles =
+        fatigue::rainflow(signal, opts.residue).with_context(|| format!("column '{name}'"))?;
     let assessment = fatigue::assess(&cycles, &opts.curve, record_seconds, opts.operating_seconds)
         .with_context(|| format!("column '{name}'"))?;
     Ok((
@@ -337,7 +372,15 @@ pub fn nice_width(max: f64) -> f64 {
     let raw = max / 40.0;
     let p = 10f64.powf(raw.log10().floor());
     let m = raw / p;
-    let step = if m <= 1.0 { 1.0 } else if m <= 2.0 { 2.0 } else if m <= 5.0 { 5.0 } else { 10.0 };
+    let step = if m <= 1.0 {
+        1.0
+    } else if m <= 2.0 {
+        2.0
+    } else if m <= 5.0 {
+        5.0
+    } else {
+        10.0
+    };
     step * p
 }
 
@@ -444,7 +487,11 @@ pub fn fatigue_stage(
         }
     }
     let (cycles, worst) = worst.expect("at least one signal");
-    points.sort_by(|a, b| b.assessment.damage_operating.total_cmp(&a.assessment.damage_operating));
+    points.sort_by(|a, b| {
+        b.assessment
+            .damage_operating
+            .total_cmp(&a.assessment.damage_operating)
+    });
     if signals.len() == 1 {
         points.clear();
     }
@@ -453,10 +500,19 @@ pub fn fatigue_stage(
 }
 
 /// Writes `cycles.csv`, `histogram.csv`, `summary.json` and the S-N plot.
-pub fn write_fatigue(out: &mut OutDir, result: &FatigueResult, opts: &FatigueOptions, label: &str) -> Result<()> {
+pub fn write_fatigue(
+    out: &mut OutDir,
+    result: &FatigueResult,
+    opts: &FatigueOptions,
+    label: &str,
+) -> Result<()> {
     let mut s = String::from("range,mean,count,start,end\n");
     for c in &result.cycles {
-        let _ = writeln!(s, "{},{},{},{},{}", c.range, c.mean, c.count, c.start, c.end);
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{}",
+            c.range, c.mean, c.count, c.start, c.end
+        );
     }
     out.add("cycles.csv", s)?;
     let max_range = result.summary.max_range_pa;
@@ -465,7 +521,14 @@ pub fn write_fatigue(out: &mut OutDir, result: &FatigueResult, opts: &FatigueOpt
     let scale = opts.operating_seconds / result.summary.record_seconds;
     let mut s = String::from("range_low_pa,range_high_pa,count_record,count_operating\n");
     for (k, c) in hist.counts.iter().enumerate() {
-        let _ = writeln!(s, "{},{},{},{}", hist.edges[k], hist.edges[k + 1], c, c * scale);
+        let _ = writeln!(
+            s,
+            "{},{},{},{}",
+            hist.edges[k],
+            hist.edges[k + 1],
+            c,
+            c * scale
+        );
     }
     out.add("histogram.csv", s)?;
     out.add_json("summary.json", &result.summary)?;
@@ -491,12 +554,26 @@ pub fn write_fatigue(out: &mut OutDir, result: &FatigueResult, opts: &FatigueOpt
         out,
         "sn_curve",
         &LinePlot {
-            title: format!("EN 1993-1-9 detail {} and the counted spectrum ({label})", opts.curve.category()),
+            title: format!(
+                "EN 1993-1-9 detail {} and the counted spectrum ({label})",
+                opts.curve.category()
+            ),
             x_label: "cycles N".into(),
             y_label: "stress range (MPa)".into(),
             series: vec![
-                Series { name: format!("S-N curve (γMf = {})", opts.curve.gamma_mf()), x: &cn, y: &cs },
-                Series { name: format!("rainflow spectrum, {years:.2} year(s), D = {:.3e}", result.summary.damage_operating), x: &sn, y: &ss },
+                Series {
+                    name: format!("S-N curve (γMf = {})", opts.curve.gamma_mf()),
+                    x: &cn,
+                    y: &cs,
+                },
+                Series {
+                    name: format!(
+                        "rainflow spectrum, {years:.2} year(s), D = {:.3e}",
+                        result.summary.damage_operating
+                    ),
+                    x: &sn,
+                    y: &ss,
+                },
             ],
             hlines: vec![
                 (opts.curve.delta_c_pa() * 1e-6, "ΔσC".into()),

@@ -111,7 +111,11 @@ fn bounds(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
         }
         (lo, hi)
     } else {
-        let pad = if hi > lo { 0.04 * (hi - lo) } else { lo.abs().max(1.0) * 0.1 };
+        let pad = if hi > lo {
+            0.04 * (hi - lo)
+        } else {
+            lo.abs().max(1.0) * 0.1
+        };
         (lo - pad, hi + pad)
     }
 }
@@ -131,14 +135,22 @@ impl LinePlot<'_> {
         let (mut x0, mut x1) = bounds(xs, self.log_x);
         if !self.log_x {
             // Time and frequency axes start where the data start.
-            let first = self.series.iter().filter_map(|s| s.x.first()).fold(f64::INFINITY, |a, &b| a.min(b));
-            let last = self.series.iter().filter_map(|s| s.x.last()).fold(f64::NEG_INFINITY, |a, &b| a.max(b));
+            let first = self
+                .series
+                .iter()
+                .filter_map(|s| s.x.first())
+                .fold(f64::INFINITY, |a, &b| a.min(b));
+            let last = self
+                .series
+                .iter()
+                .filter_map(|s| s.x.last())
+                .fold(f64::NEG_INFINITY, |a, &b| a.max(b));
             if first.is_finite() && last > first {
                 x0 = first;
                 x1 = last;
             }
         }
-        (( x0, x1), bounds(ys, self.log_y))
+        ((x0, x1), bounds(ys, self.log_y))
     }
 
     fn draw_on<DB, X, Y>(&self, root: &DrawingArea<DB, Shift>, x: X, y: Y) -> Result<()>
@@ -175,7 +187,11 @@ impl LinePlot<'_> {
                     && (!self.log_y || v.1 > 0.0)
             };
             let mut points: Vec<(f64, f64)> =
-                s.x.iter().copied().zip(s.y.iter().copied()).filter(ok).collect();
+                s.x.iter()
+                    .copied()
+                    .zip(s.y.iter().copied())
+                    .filter(ok)
+                    .collect();
             if self.steps.get(k).copied().unwrap_or(false) {
                 let mut stepped = Vec::with_capacity(points.len() * 2);
                 for w in points.windows(2) {
@@ -191,13 +207,20 @@ impl LinePlot<'_> {
                 .draw_series(LineSeries::new(points, color.stroke_width(2)))
                 .map_err(err)?
                 .label(&s.name)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
         }
         let (yr, xr) = (chart.y_range(), chart.x_range());
         for (xv, label) in &self.vlines {
             let style = BLACK.mix(0.7).stroke_width(2);
             chart
-                .draw_series(DashedLineSeries::new(vec![(*xv, yr.start), (*xv, yr.end)], 8, 6, style))
+                .draw_series(DashedLineSeries::new(
+                    vec![(*xv, yr.start), (*xv, yr.end)],
+                    8,
+                    6,
+                    style,
+                ))
                 .map_err(err)?
                 .label(label)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
@@ -206,7 +229,12 @@ impl LinePlot<'_> {
             let color = PALETTE[(k + 3) % PALETTE.len()];
             let style = color.mix(0.9).stroke_width(1);
             chart
-                .draw_series(DashedLineSeries::new(vec![(xr.start, *yv), (xr.end, *yv)], 6, 4, style))
+                .draw_series(DashedLineSeries::new(
+                    vec![(xr.start, *yv), (xr.end, *yv)],
+                    6,
+                    4,
+                    style,
+                ))
                 .map_err(err)?
                 .label(label)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
@@ -268,7 +296,11 @@ pub fn viridis(t: f64) -> RGBColor {
         (94.0, 201.0, 98.0),
         (253.0, 231.0, 37.0),
     ];
-    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let pos = t * (STOPS.len() - 1) as f64;
     let i = (pos.floor() as usize).min(STOPS.len() - 2);
     let f = pos - i as f64;
@@ -338,7 +370,10 @@ impl Plot for HeatMap<'_> {
                 let v = line[c..end].iter().copied().fold(0.0_f64, f64::max);
                 let ta = self.time_s[c] - dt / 2.0;
                 let tb = self.time_s[end - 1] + dt / 2.0;
-                cells.push(Rectangle::new([(ta, fa), (tb, fb)], viridis(v / vmax).filled()));
+                cells.push(Rectangle::new(
+                    [(ta, fa), (tb, fb)],
+                    viridis(v / vmax).filled(),
+                ));
                 c = end;
             }
         }
@@ -354,15 +389,24 @@ impl Plot for HeatMap<'_> {
                 .draw_series(LineSeries::new(pts, WHITE.stroke_width(2)))
                 .map_err(err)?
                 .label("cone of influence")
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2))
+                });
         }
         if let Some((f, label)) = &self.mark_hz {
             let style = WHITE.mix(0.9).stroke_width(2);
             chart
-                .draw_series(DashedLineSeries::new(vec![(t0, *f), (t1, *f)], 10, 6, style))
+                .draw_series(DashedLineSeries::new(
+                    vec![(t0, *f), (t1, *f)],
+                    10,
+                    6,
+                    style,
+                ))
                 .map_err(err)?
                 .label(label)
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2))
+                });
         }
         chart
             .configure_series_labels()
@@ -391,7 +435,10 @@ impl Plot for HeatMap<'_> {
         cb.draw_series((0..n).map(|i| {
             let a = vmax * i as f64 / n as f64;
             let b = vmax * (i + 1) as f64 / n as f64;
-            Rectangle::new([(0.0, a), (1.0, b)], viridis((i as f64 + 0.5) / n as f64).filled())
+            Rectangle::new(
+                [(0.0, a), (1.0, b)],
+                viridis((i as f64 + 0.5) / n as f64).filled(),
+            )
         }))
         .map_err(err)?;
         Ok(())
@@ -412,7 +459,11 @@ mod tests {
             title: "sine".into(),
             x_label: "time (s)".into(),
             y_label: "value".into(),
-            series: vec![Series { name: "sin".into(), x: &x, y: &y }],
+            series: vec![Series {
+                name: "sin".into(),
+                x: &x,
+                y: &y,
+            }],
             vlines: vec![(4.83, "4.83 Hz".into())],
             ..Default::default()
         };

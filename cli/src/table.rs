@@ -21,7 +21,8 @@ impl Table {
     /// Reads a header row and numeric rows. Empty files, short rows, text,
     /// NaN and infinities are errors naming the line and column.
     pub fn read(path: &Path) -> Result<Self> {
-        let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+        let bytes =
+            std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
         Self::parse(path, &bytes)
     }
 
@@ -158,12 +159,19 @@ mod tests {
         let e = parse("").unwrap_err().to_string();
         assert!(e.contains("in.csv") && e.contains("empty"), "{e}");
         let e = parse("t,a\n0,1\n1,x\n").unwrap_err().to_string();
-        assert!(e.contains("in.csv:3") && e.contains("'a'") && e.contains("'x'"), "{e}");
+        assert!(
+            e.contains("in.csv:3") && e.contains("'a'") && e.contains("'x'"),
+            "{e}"
+        );
         let e = parse("t,a\n0,1\n1,NaN\n").unwrap_err().to_string();
         assert!(e.contains("in.csv:3") && e.contains("finite"), "{e}");
         let e = parse("t,a\n0,1\n1\n").unwrap_err().to_string();
         assert!(e.contains("in.csv:3") && e.contains("expected 2"), "{e}");
-        let e = parse("t,a\n0,1\n1,2\n").unwrap().column("b").unwrap_err().to_string();
+        let e = parse("t,a\n0,1\n1,2\n")
+            .unwrap()
+            .column("b")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("no column 'b'") && e.contains("t, a"), "{e}");
         let e = parse("t,a\n0,1\n1,2\n0.5,3\n")
             .unwrap()

@@ -36,9 +36,20 @@ fn header(path: &Path) -> Vec<String> {
 fn example_shaft_fatigue_spectrum_contracts() {
     let dir = scratch("contracts");
     let loads = dir.join("loads.csv");
-    let o = krossa(&["example", "loads", "--case", "one-sided", "--out", s(&loads)]);
+    let o = krossa(&[
+        "example",
+        "loads",
+        "--case",
+        "one-sided",
+        "--out",
+        s(&loads),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(std::fs::read_to_string(&loads).unwrap().starts_with("# SYNTHETIC"));
+    assert!(
+        std::fs::read_to_string(&loads)
+            .unwrap()
+            .starts_with("# SYNTHETIC")
+    );
 
     let shaft_dir = dir.join("shaft");
     let o = krossa(&["shaft", "--loads", s(&loads), "--out", s(&shaft_dir)]);
@@ -57,13 +68,31 @@ fn example_shaft_fatigue_spectrum_contracts() {
     let fat = dir.join("fatigue");
     let stress = shaft_dir.join("stress.csv");
     let o = krossa(&[
-        "fatigue", "--stress", s(&stress), "--column", "max_normal_pa", "--detail", "160", "--gamma-mf", "1.35",
-        "--out", s(&fat),
+        "fatigue",
+        "--stress",
+        s(&stress),
+        "--column",
+        "max_normal_pa",
+        "--detail",
+        "160",
+        "--gamma-mf",
+        "1.35",
+        "--out",
+        s(&fat),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(header(&fat.join("cycles.csv")), ["range", "mean", "count", "start", "end"]);
+    assert_eq!(
+        header(&fat.join("cycles.csv")),
+        ["range", "mean", "count", "start", "end"]
+    );
     let sum = json(&fat.join("summary.json"));
-    for key in ["damage_record", "damage_operating", "life_years", "equivalent_range_2e6_pa", "record_seconds"] {
+    for key in [
+        "damage_record",
+        "damage_operating",
+        "life_years",
+        "equivalent_range_2e6_pa",
+        "record_seconds",
+    ] {
         assert!(sum.get(key).is_some(), "summary.json lacks {key}");
     }
     assert!((sum["record_seconds"].as_f64().unwrap() - 12.0).abs() < 1e-9);
@@ -72,16 +101,36 @@ fn example_shaft_fatigue_spectrum_contracts() {
     assert!((dop / d - 8766.0 * 3600.0 / 12.0).abs() < 1e-6 * dop / d);
 
     let all = dir.join("all");
-    let o = krossa(&["fatigue", "--stress", s(&stress), "--all-points", "--detail", "160", "--out", s(&all)]);
+    let o = krossa(&[
+        "fatigue",
+        "--stress",
+        s(&stress),
+        "--all-points",
+        "--detail",
+        "160",
+        "--out",
+        s(&all),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let sum = json(&all.join("summary.json"));
     assert_eq!(sum["points"].as_array().unwrap().len(), 36);
     assert!(sum["column"].as_str().unwrap().starts_with("normal_"));
 
     let spec = dir.join("spec");
-    let o = krossa(&["spectrum", "--signal", s(&stress), "--column", "max_normal_pa", "--out", s(&spec)]);
+    let o = krossa(&[
+        "spectrum",
+        "--signal",
+        s(&stress),
+        "--column",
+        "max_normal_pa",
+        "--out",
+        s(&spec),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(header(&spec.join("psd.csv")), ["frequency_hz", "max_normal_pa"]);
+    assert_eq!(
+        header(&spec.join("psd.csv")),
+        ["frequency_hz", "max_normal_pa"]
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -93,15 +142,39 @@ fn chain_shows_the_eccentric_frequency_for_one_sided_feed_only() {
     let report = json(&dir.join("report.json"));
     let cases = report.as_array().unwrap();
     assert_eq!(cases.len(), 2);
-    let prominence = |k: usize| cases[k]["shaft"]["psd_peak_prominence"].as_f64().unwrap_or(0.0);
+    let prominence = |k: usize| {
+        cases[k]["shaft"]["psd_peak_prominence"]
+            .as_f64()
+            .unwrap_or(0.0)
+    };
     // One-sided feed: the stress magnitude pulses at 4.83 Hz and the PSD peak
     // stands far above the broadband level; even feed: no such pulse.
-    assert!(prominence(0) > 100.0, "one-sided prominence {}", prominence(0));
-    assert!(prominence(0) > 10.0 * prominence(1), "{} vs {}", prominence(0), prominence(1));
-    let f = cases[0]["shaft"]["psd_peak_near_eccentric_hz"].as_f64().unwrap();
+    assert!(
+        prominence(0) > 100.0,
+        "one-sided prominence {}",
+        prominence(0)
+    );
+    assert!(
+        prominence(0) > 10.0 * prominence(1),
+        "{} vs {}",
+        prominence(0),
+        prominence(1)
+    );
+    let f = cases[0]["shaft"]["psd_peak_near_eccentric_hz"]
+        .as_f64()
+        .unwrap();
     assert!((f - 4.83).abs() < 500.0 / 2048.0, "{f}");
     for case in ["one-sided", "even"] {
-        for f in ["loads.csv", "stress.csv", "psd.csv", "cycles.csv", "histogram.csv", "summary.json", "sn_curve.png", "scalogram.png"] {
+        for f in [
+            "loads.csv",
+            "stress.csv",
+            "psd.csv",
+            "cycles.csv",
+            "histogram.csv",
+            "summary.json",
+            "sn_curve.png",
+            "scalogram.png",
+        ] {
             assert!(dir.join(case).join(f).exists(), "{case}/{f}");
         }
     }
@@ -124,18 +197,30 @@ fn bad_inputs_fail_clearly_and_write_nothing() {
     let good_header = "time_s,fx_n,fy_n,fz_n,mx_nm,my_nm,mz_nm\n";
     let cases: Vec<(Vec<String>, Vec<&str>)> = vec![
         (
-            vec!["shaft".into(), "--loads".into(), s(&write("empty.csv", "")).into()],
+            vec![
+                "shaft".into(),
+                "--loads".into(),
+                s(&write("empty.csv", "")).into(),
+            ],
             vec!["empty.csv", "empty"],
         ),
         (
-            vec!["shaft".into(), "--loads".into(), s(&write("nocol.csv", "time_s,fx_n\n0,1\n0.002,2\n")).into()],
+            vec![
+                "shaft".into(),
+                "--loads".into(),
+                s(&write("nocol.csv", "time_s,fx_n\n0,1\n0.002,2\n")).into(),
+            ],
             vec!["nocol.csv", "no column 'fy_n'"],
         ),
         (
             vec![
                 "shaft".into(),
                 "--loads".into(),
-                s(&write("back.csv", &format!("{good_header}0,1,1,1,1,1,1\n0.002,1,1,1,1,1,1\n0.001,1,1,1,1,1,1\n"))).into(),
+                s(&write(
+                    "back.csv",
+                    &format!("{good_header}0,1,1,1,1,1,1\n0.002,1,1,1,1,1,1\n0.001,1,1,1,1,1,1\n"),
+                ))
+                .into(),
             ],
             vec!["back.csv:4", "increase"],
         ),
@@ -143,7 +228,11 @@ fn bad_inputs_fail_clearly_and_write_nothing() {
             vec![
                 "shaft".into(),
                 "--loads".into(),
-                s(&write("irr.csv", &format!("{good_header}0,1,1,1,1,1,1\n0.002,1,1,1,1,1,1\n0.005,1,1,1,1,1,1\n"))).into(),
+                s(&write(
+                    "irr.csv",
+                    &format!("{good_header}0,1,1,1,1,1,1\n0.002,1,1,1,1,1,1\n0.005,1,1,1,1,1,1\n"),
+                ))
+                .into(),
             ],
             vec!["irr.csv:4", "irregular"],
         ),
@@ -151,7 +240,11 @@ fn bad_inputs_fail_clearly_and_write_nothing() {
             vec![
                 "shaft".into(),
                 "--loads".into(),
-                s(&write("nan.csv", &format!("{good_header}0,1,1,1,1,1,1\n0.002,1,NaN,1,1,1,1\n"))).into(),
+                s(&write(
+                    "nan.csv",
+                    &format!("{good_header}0,1,1,1,1,1,1\n0.002,1,NaN,1,1,1,1\n"),
+                ))
+                .into(),
             ],
             vec!["nan.csv:3", "fy_n", "finite"],
         ),
@@ -211,8 +304,15 @@ fn bad_inputs_fail_clearly_and_write_nothing() {
             assert!(err.contains(n), "{argv:?}: '{err}' lacks '{n}'");
         }
         assert!(!err.contains("panicked"), "{argv:?}: {err}");
-        let left: Vec<_> = std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name()).collect();
-        assert_eq!(left, vec![std::ffi::OsString::from("keep.txt")], "{argv:?} touched the output");
+        let left: Vec<_> = std::fs::read_dir(&out)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(
+            left,
+            vec![std::ffi::OsString::from("keep.txt")],
+            "{argv:?} touched the output"
+        );
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }

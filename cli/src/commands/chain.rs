@@ -118,8 +118,18 @@ pub fn run(args: &ChainArgs) -> Result<()> {
     let mut reports = Vec::new();
     if let Some(path) = &args.loads {
         let record = pipeline::read_loads(path)?;
-        let name = path.file_stem().map_or("loads".into(), |s| s.to_string_lossy().into_owned());
-        reports.push(run_case(&name, &record, None, &shaft, &spectral, &fatigue_opts, &args.out.join(&name))?);
+        let name = path
+            .file_stem()
+            .map_or("loads".into(), |s| s.to_string_lossy().into_owned());
+        reports.push(run_case(
+            &name,
+            &record,
+            None,
+            &shaft,
+            &spectral,
+            &fatigue_opts,
+            &args.out.join(&name),
+        )?);
     } else {
         let cases: &[FeedCase] = match args.case {
             CaseArg::OneSided => &[FeedCase::OneSided],
@@ -132,7 +142,15 @@ pub fn run(args: &ChainArgs) -> Result<()> {
             let csv = to_csv(&spec, &r);
             let record = krossa_loads::LoadSeries::new(r.time_s, r.force_n, r.moment_nm)?;
             let label = format!("{} (synthetic)", case.name());
-            let mut report = run_case(&label, &record, Some(&csv), &shaft, &spectral, &fatigue_opts, &args.out.join(case.name()))?;
+            let mut report = run_case(
+                &label,
+                &record,
+                Some(&csv),
+                &shaft,
+                &spectral,
+                &fatigue_opts,
+                &args.out.join(case.name()),
+            )?;
             report.case = case.name().to_string();
             reports.push(report);
         }

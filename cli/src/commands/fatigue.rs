@@ -56,7 +56,10 @@ impl CurveArgs {
             .with_size_factor(self.size_factor)
             .map_err(|e| anyhow::anyhow!("--size-factor: {e}"))?;
         if !(self.operating_hours.is_finite() && self.operating_hours > 0.0) {
-            bail!("--operating-hours: expected a positive number of hours, got {}", self.operating_hours);
+            bail!(
+                "--operating-hours: expected a positive number of hours, got {}",
+                self.operating_hours
+            );
         }
         if let Some(w) = self.bin_width_pa {
             if !(w.is_finite() && w > 0.0) {
@@ -130,13 +133,20 @@ pub fn run(args: &FatigueArgs) -> Result<()> {
     pipeline::write_fatigue(&mut out, &result, &opts, &result.summary.column)?;
     out.commit()?;
     print_summary(&result.summary);
-    println!("wrote cycles.csv, histogram.csv, summary.json, sn_curve.png/.svg to {}", args.out.display());
+    println!(
+        "wrote cycles.csv, histogram.csv, summary.json, sn_curve.png/.svg to {}",
+        args.out.display()
+    );
     Ok(())
 }
 
 /// Prints the headline of a fatigue summary.
 pub fn print_summary(s: &pipeline::FatigueSummary) {
-    let life = s.life_years.map_or("infinite (no damaging cycle)".to_string(), |y| format!("{y:.3} years"));
+    let life = s
+        .life_years
+        .map_or("infinite (no damaging cycle)".to_string(), |y| {
+            format!("{y:.3} years")
+        });
     println!(
         "{}: {:.1} cycles in {:.2} s, max range {:.1} MPa; detail {} (γMf {}, γFf {}); D(record) = {:.3e}, D({:.0} h) = {:.3e}, Δσ_E,2e6 = {:.2} MPa, life {life}",
         s.column,

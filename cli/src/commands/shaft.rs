@@ -35,7 +35,10 @@ impl SpectralArgs {
     /// The pipeline options these arguments select.
     pub fn options(&self) -> Result<SpectralOptions> {
         if !(self.eccentric_hz.is_finite() && self.eccentric_hz > 0.0) {
-            anyhow::bail!("--eccentric-hz: expected a positive frequency, got {}", self.eccentric_hz);
+            anyhow::bail!(
+                "--eccentric-hz: expected a positive frequency, got {}",
+                self.eccentric_hz
+            );
         }
         let mut o = SpectralOptions::default();
         o.welch.nperseg = self.nperseg;
@@ -76,7 +79,10 @@ pub fn run(args: &ShaftArgs) -> Result<()> {
     let record = pipeline::read_loads(&args.loads)?;
     let result = pipeline::shaft_stage(&record, &shaft, &opts)?;
     let mut out = OutDir::new(&args.out)?;
-    let label = args.loads.file_stem().map_or("loads".into(), |s| s.to_string_lossy().into_owned());
+    let label = args
+        .loads
+        .file_stem()
+        .map_or("loads".into(), |s| s.to_string_lossy().into_owned());
     pipeline::write_shaft(&mut out, &result, &opts, &label)?;
     out.add_json("shaft_summary.json", &result.summary)?;
     let files = out.commit()?;

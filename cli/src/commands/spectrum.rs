@@ -58,7 +58,11 @@ pub fn run(args: &SpectrumArgs) -> Result<()> {
     out.add("psd.csv", s)?;
     let series: Vec<Series> = psds
         .iter()
-        .map(|(name, p)| Series { name: name.clone(), x: &p.frequency_hz[1..], y: &p.value[1..] })
+        .map(|(name, p)| Series {
+            name: name.clone(),
+            x: &p.frequency_hz[1..],
+            y: &p.value[1..],
+        })
         .collect();
     plot::render(
         &mut out,
@@ -76,7 +80,10 @@ pub fn run(args: &SpectrumArgs) -> Result<()> {
     out.commit()?;
     for (name, p) in &psds {
         if let Some(peak) = krossa_loads::peak_near(&p.frequency_hz, &p.value, opts.mark_hz, 0.5) {
-            println!("{name}: strongest peak near {:.2} Hz at {:.3} Hz ({:.4e})", opts.mark_hz, peak.frequency_hz, peak.value);
+            println!(
+                "{name}: strongest peak near {:.2} Hz at {:.3} Hz ({:.4e})",
+                opts.mark_hz, peak.frequency_hz, peak.value
+            );
         }
     }
     println!("wrote {}", args.out.join("psd.csv").display());

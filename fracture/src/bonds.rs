@@ -1,0 +1,468 @@
+//! Face bonds: the node springs of every shared face of the bonded rocks, their force
+//! routine, and the bonded-pair query the contact filter uses.
+//!
+//! **Set-up.** For shared face F between elements a and b (normal n from a to b, area A_F),
+//! node k at p_k gives material points `x_k^a = q_a⁻¹(p_k − c_a)` and
+//! `x_k^b = q_b⁻¹(p_k − c_b)` in the two body frames, the normal in each body frame, and
+//! the tributary area `A_i = A_F / 3`. Mesh nodes and element frames may be given in any
+//! common frame (world at set-up, or the rock's own frame): body-frame quantities do not
+//! depend on which.
+//!
+//! **Step.** With `r = q x` (world lever arm), `u = (c_b + r_b) − (c_a + r_a)`,
+//! `n = normalise(q_a n^a + q_b n^b)`, `v_rel = (v_b + ω_b × r_b) − (v_a + ω_a × r_a)`, the
+//! law ([`crate::node_spring_response`]) gives tractions `t`; the force `F = A_i (t_n n + t_s)`
+//! acts on a at its material point, `−F` on b at its own.
+//!
+//! **Determinism.** Faces are evaluated independently (in parallel with rayon above
+//! [`PARALLEL_MIN_FACES`] faces), each writing its own output record; the records are then
+//! added to the element forces sequentially in face order. The result is bit-identical
+//! whatever the thread count.
+//!
+//! **Invariant:** a face bond is broken exactly when its three springs are; an element
+//! pair is bonded (no contact between them) while their face bond is not broken.
+
+use glam::{DQuat, DVec3};
+use krossa_geometry::{TetMesh, face_adjacency};
+use rayon::prelude::*;
+
+use crate::error::{FractureError, Result};
+use crate::law::{SpringEvent, SpringPhase, SpringState, node_spring_response};
+use crate::material::SpringLaw;
+
+/// Below this many faces the force routine runs on the calling thread.
+pub const PARALLEL_MIN_FACES: usize = 2048;
+
+/// Marks an element face slot with no bond (a boundary face, or an element of no rock).
+pub const NO_FACE: u32 = u32::MAX;
+
+/// Pose of an element at set-up: centre of mass and orientation (body → frame rotation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ElementFrame {
+    /// Centre of mass, m.
+    pub position_m: DVec3,
+    /// Unit quaternion rotating body-frame vectors into the frame of `position_m`.
+    pub orientation: DQuat,
+}
+
+/// One rock to bond: its element mesh, where its elements start in the global element
+/// numbering, and each element's frame (same frame as the mesh nodes).
+#[derive(Debug, Clone, Copy)]
+pub struct BondedRock<'a> {
+    /// The rock's tetrahedra; element `t` is global element `first_element + t`.
+    pub mesh: &'a TetMesh,
+    /// Global index of the rock's element 0.
+    pub first_element: u32,
+    /// Frame of every element, `frames.len() == mesh.tets.len()`.
+    pub frames: &'a [ElementFrame],
+}
+
+/// The geometry of one face bond (constant after set-up).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FaceBond {
+    /// Global element indices `[a, b]`, `a < b`; the normal points from a to b.
+    pub elements: [u32; 2],
+    /// The three material points in a's body frame, m.
+    pub points_a_m: [DVec3; 3],
+    /// The same three points in b's body frame, m.
+    pub points_b_m: [DVec3; 3],
+    /// Face normal (a → b) in a's body frame.
+    pub normal_a: DVec3,
+    /// Face normal (a → b) in b's body frame.
+    pub normal_b: DVec3,
+    /// Tributary area of each node spring A_i = A_F / 3, m².
+    pub node_area_m2: f64,
+}
+
+/// Read-only per-element rigid-body state, indexed by global element id (world frame).
+#[derive(Debug, Clone, Copy)]
+pub struct BodyStates<'a> {
+    /// Centres of mass, m.
+    pub positions_m: &'a [DVec3],
+    /// Unit orientations (body → world).
+    pub orientations: &'a [DQuat],
+    /// Linear velocities, m/s.
+    pub velocities_m_s: &'a [DVec3],
+    /// Angular velocities (world frame), rad/s.
+    pub angular_velocities_rad_s: &'a [DVec3],
+}
+
+/// What one call of [`BondSet::accumulate`] did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct BondStepReport {
+    /// Springs that reached onset and began softening.
+    pub onsets: u32,
+    /// Springs broken at onset (snap-back, `δ_f ≤ δ_0`).
+    pub snap_backs: u32,
+    /// Springs broken by reaching `D_break` (snap-backs not included).
+    pub damage_breaks: u32,
+    /// Faces whose last spring broke in this call, ascending.
+    pub broken_faces: Vec<u32>,
+    /// Elastic energy stored in all springs after the call, J.
+    pub elastic_energy_j: f64,
+}
+
+/// Running totals since set-up.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct BondTotals {
+    /// Springs that began softening.
+    pub onsets: u64,
+    /// Springs broken at onset (snap-back).
+    pub snap_backs: u64,
+    /// Springs broken by damage.
+    pub damage_breaks: u64,
+    /// Face bonds broken.
+    pub broken_faces: u64,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct FaceOut {
+    force_a: DVec3,
+    torque_a: DVec3,
+    force_b: DVec3,
+    torque_b: DVec3,
+    energy_j: f64,
+    events: [SpringEvent; 3],
+}
+
+/// All face bonds of a set of rocks, with their damage state.
+#[derive(Debug, Clone)]
+pub struct BondSet {
+    law: SpringLaw,
+    faces: Vec<FaceBond>,
+    springs: Vec<[SpringState; 3]>,
+    face_broken: Vec<bool>,
+    element_faces: Vec<[u32; 4]>,
+    element_vertices_body: Vec<[DVec3; 4]>,
+    element_in_rock: Vec<bool>,
+    totals: BondTotals,
+    scratch: Vec<FaceOut>,
+}
+
+fn dv(p: [f64; 3]) -> DVec3 {
+    DVec3::new(p[0], p[1], p[2])
+}
+
+impl BondSet {
+    /// Bonds every shared face of every rock. Global element ranges must not overlap;
+    /// every frame must be finite with a unit quaternion (|q| within 1e-9 of 1).
+    pub fn build(law: SpringLaw, rocks: &[BondedRock<'_>]) -> Result<Self> {
+        let mut n_elements = 0usize;
+        let mut ranges: Vec<(usize, usize)> = Vec::with_capacity(rocks.len());
+        for (r, rock) in rocks.iter().enumerate() {
+            rock.mesh.validate()?;
+            if rock.frames.len() != rock.mesh.tets.len() {
+                return Err(FractureError::InvalidInput(format!(
+                    "rock {r}: {} element frames for {} tetrahedra",
+                    rock.frames.len(),
+                    rock.mesh.tets.len()
+                )));
+            }
+            for (e, f) in rock.frames.iter().enumerate() {
+                let ok = f.position_m.is_finite()
+                    && f.orientation.is_finite()
+                    && (f.orientation.length() - 1.0).abs() <= 1e-9;
+                if !ok {
+                    return Err(FractureError::InvalidInput(format!(
+                        "rock {r}: element {e} frame is not finite or its quaternion is not unit ({f:?})"
+                    )));
+                }
+            }
+            let start = rock.first_element as usize;
+            let end = start + rock.mesh.tets.len();
+            if end > u32::MAX as usize {
+                return Err(FractureError::InvalidInput(format!(
+                    "rock {r}: element indices exceed u32"
+                )));
+            }
+            ranges.push((start, end));
+            n_elements = n_elements.max(end);
+        }
+        let mut sorted = ranges.clone();
+        sorted.sort_unstable();
+        if let Some(w) = sorted.windows(2).find(|w| w[1].0 < w[0].1) {
+            return Err(FractureError::InvalidInput(format!(
+                "rocks overlap in the global element numbering: {:?} and {:?}",
+                w[0], w[1]
+            )));
+        }
+        let mut set = BondSet {
+            law,
+            faces: Vec::new(),
+            springs: Vec::new(),
+            face_broken: Vec::new(),
+            element_faces: vec![[NO_FACE; 4]; n_elements],
+            element_vertices_body: vec![[DVec3::ZERO; 4]; n_elements],
+            element_in_rock: vec![false; n_elements],
+            totals: BondTotals::default(),
+            scratch: Vec::new(),
+        };
+        for rock in rocks {
+            let base = rock.first_element as usize;
+            let mesh = rock.mesh;
+            for (t, frame) in rock.frames.iter().enumerate() {
+                let inv = frame.orientation.inverse();
+                let pts = mesh.tet_points(t);
+                set.element_vertices_body[base + t] = pts.map(|p| inv * (dv(p) - frame.position_m));
+                set.element_in_rock[base + t] = true;
+            }
+            let adjacency = face_adjacency(mesh)?;
+            for shared in &adjacency.shared {
+                let [la, lb] = shared.elements.map(|e| e as usize);
+                let (fa, fb) = (rock.frames[la], rock.frames[lb]);
+                let (ia, ib) = (fa.orientation.inverse(), fb.orientation.inverse());
+                let node = |k: usize| dv(mesh.nodes[shared.nodes[k] as usize]);
+                let normal = dv(shared.normal);
+                let face = FaceBond {
+                    elements: [(base + la) as u32, (base + lb) as u32],
+                    points_a_m: [0, 1, 2].map(|k| ia * (node(k) - fa.position_m)),
+                    points_b_m: [0, 1, 2].map(|k| ib * (node(k) - fb.position_m)),
+                    normal_a: ia * normal,
+                    normal_b: ib * normal,
+                    node_area_m2: shared.area_m2 / 3.0,
+                };
+                let index = set.faces.len() as u32;
+                for (local, global) in [(la, base + la), (lb, base + lb)] {
+                    let tet = mesh.tets[local];
+                    // The slot of a face is the tet corner it does not contain.
+                    let slot = (0..4)
+                        .find(|&k| !shared.nodes.contains(&tet[k]))
+                        .ok_or_else(|| {
+                            FractureError::InvalidInput(format!(
+                                "shared face {:?} does not belong to element {local}",
+                                shared.nodes
+                            ))
+                        })?;
+                    set.element_faces[global][slot] = index;
+                }
+                set.faces.push(face);
+            }
+        }
+        set.springs = vec![[SpringState::default(); 3]; set.faces.len()];
+        set.face_broken = vec![false; set.faces.len()];
+        Ok(set)
+    }
+
+    /// The law the springs follow.
+    pub fn law(&self) -> &SpringLaw {
+        &self.law
+    }
+
+    /// Number of global elements the set spans (the largest rock end index).
+    pub fn element_count(&self) -> usize {
+        self.element_faces.len()
+    }
+
+    /// The face bonds, in set-up order (per rock, faces sorted by node triple).
+    pub fn faces(&self) -> &[FaceBond] {
+        &self.faces
+    }
+
+    /// The three spring states of every face.
+    pub fn spring_states(&self) -> &[[SpringState; 3]] {
+        &self.springs
+    }
+
+    /// Whether face `f` is broken (all three springs broken).
+    pub fn is_face_broken(&self, face: usize) -> bool {
+        self.face_broken[face]
+    }
+
+    /// Bond index of each of element `e`'s four faces (slot k: the face opposite corner
+    /// k of its tetrahedron), [`NO_FACE`] where unbonded.
+    pub fn element_faces(&self, element: usize) -> [u32; 4] {
+        self.element_faces[element]
+    }
+
+    /// The element's four vertices in its body frame (zeros for an element of no rock).
+    pub fn element_vertices_body(&self, element: usize) -> [DVec3; 4] {
+        self.element_vertices_body[element]
+    }
+
+    /// Whether element `e` belongs to one of the bonded rocks.
+    pub fn element_in_rock(&self, element: usize) -> bool {
+        self.element_in_rock.get(element).copied().unwrap_or(false)
+    }
+
+    /// Running totals since set-up.
+    pub fn totals(&self) -> BondTotals {
+        self.totals
+    }
+
+    /// Whether elements `a` and `b` share an unbroken face bond (the contact filter:
+    /// bonded pairs have no contact). At most four look-ups; false for ids out of range.
+    #[inline]
+    pub fn is_bonded(&self, a: u32, b: u32) -> bool {
+        let Some(slots) = self.element_faces.get(a as usize) else {
+            return false;
+        };
+        slots.iter().any(|&f| {
+            f != NO_FACE && {
+                let face = &self.faces[f as usize];
+                (face.elements[0] == b || face.elements[1] == b) && !self.face_broken[f as usize]
+            }
+        })
+    }
+
+    /// The unbroken bonded pairs `(a, b)`, `a < b`, in face order.
+    pub fn bonded_pairs(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
+        self.faces
+            .iter()
+            .zip(&self.face_broken)
+            .filter(|(_, broken)| !**broken)
+            .map(|(f, _)| (f.elements[0], f.elements[1]))
+    }
+
+    /// Stiffest single node spring `max(K_n, K_s) · A_i`, N/m (0 with no faces).
+    pub fn max_spring_stiffness_n_m(&self) -> f64 {
+        let k = self.law.max_stiffness_pa_m();
+        self.faces
+            .iter()
+            .map(|f| k * f.node_area_m2)
+            .fold(0.0, f64::max)
+    }
+
+    /// Per element, the sum of `max(K_n, K_s) · A_i` over its unbroken springs, N/m: the
+    /// translational stiffness the bonds add to the element (springs in parallel), for the
+    /// stable step `dt_c ≈ 0.17 sqrt(m / k)`.
+    pub fn element_stiffness_n_m(&self) -> Vec<f64> {
+        let k = self.law.max_stiffness_pa_m();
+        let mut out = vec![0.0; self.element_faces.len()];
+        for (face, springs) in self.faces.iter().zip(&self.springs) {
+            let intact = springs
+                .iter()
+                .filter(|s| s.phase != SpringPhase::Broken)
+                .count() as f64;
+            let kf = k * face.node_area_m2 * intact;
+            out[face.elements[0] as usize] += kf;
+            out[face.elements[1] as usize] += kf;
+        }
+        out
+    }
+
+    /// Evaluates every spring, adds the bond forces and torques (about each element's
+    /// centre of mass, world frame) to `forces_n` / `torques_n_m`, and advances the damage.
+    ///
+    /// All slices are indexed by global element id and must have at least
+    /// [`Self::element_count`] entries.
+    pub fn accumulate(
+        &mut self,
+        bodies: &BodyStates<'_>,
+        forces_n: &mut [DVec3],
+        torques_n_m: &mut [DVec3],
+    ) -> Result<BondStepReport> {
+        let n = self.element_faces.len();
+        for (name, got) in [
+            ("positions_m", bodies.positions_m.len()),
+            ("orientations", bodies.orientations.len()),
+            ("velocities_m_s", bodies.velocities_m_s.len()),
+            (
+                "angular_velocities_rad_s",
+                bodies.angular_velocities_rad_s.len(),
+            ),
+            ("forces_n", forces_n.len()),
+            ("torques_n_m", torques_n_m.len()),
+        ] {
+            if got < n {
+                return Err(FractureError::StateLength {
+                    name,
+                    expected: n,
+                    got,
+                });
+            }
+        }
+        let law = self.law;
+        self.scratch.resize(self.faces.len(), FaceOut::default());
+        if self.faces.len() >= PARALLEL_MIN_FACES {
+            self.faces
+                .par_iter()
+                .zip(self.springs.par_iter_mut())
+                .zip(self.scratch.par_iter_mut())
+                .for_each(|((face, springs), out)| {
+                    *out = face_response(&law, face, springs, bodies);
+                });
+        } else {
+            for ((face, springs), out) in self
+                .faces
+                .iter()
+                .zip(self.springs.iter_mut())
+                .zip(self.scratch.iter_mut())
+            {
+                *out = face_response(&law, face, springs, bodies);
+            }
+        }
+        let mut report = BondStepReport::default();
+        for (f, (face, out)) in self.faces.iter().zip(&self.scratch).enumerate() {
+            let [a, b] = face.elements.map(|e| e as usize);
+            forces_n[a] += out.force_a;
+            torques_n_m[a] += out.torque_a;
+            forces_n[b] += out.force_b;
+            torques_n_m[b] += out.torque_b;
+            report.elastic_energy_j += out.energy_j;
+            for e in out.events {
+                match e {
+                    SpringEvent::None => {}
+                    SpringEvent::Onset => report.onsets += 1,
+                    SpringEvent::SnapBack => report.snap_backs += 1,
+                    SpringEvent::Broken => report.damage_breaks += 1,
+                }
+            }
+            if !self.face_broken[f]
+                && self.springs[f]
+                    .iter()
+                    .all(|s| s.phase == SpringPhase::Broken)
+            {
+                self.face_broken[f] = true;
+                report.broken_faces.push(f as u32);
+            }
+        }
+        self.totals.onsets += u64::from(report.onsets);
+        self.totals.snap_backs += u64::from(report.snap_backs);
+        self.totals.damage_breaks += u64::from(report.damage_breaks);
+        self.totals.broken_faces += report.broken_faces.len() as u64;
+        Ok(report)
+    }
+}
+
+/// Forces of one face on its two elements (world frame, torques about the centres).
+#[inline]
+fn face_response(
+    law: &SpringLaw,
+    face: &FaceBond,
+    springs: &mut [SpringState; 3],
+    bodies: &BodyStates<'_>,
+) -> FaceOut {
+    let [a, b] = face.elements.map(|e| e as usize);
+    let (qa, qb) = (bodies.orientations[a], bodies.orientations[b]);
+    let (ca, cb) = (bodies.positions_m[a], bodies.positions_m[b]);
+    let (va, vb) = (bodies.velocities_m_s[a], bodies.velocities_m_s[b]);
+    let (wa, wb) = (
+        bodies.angular_velocities_rad_s[a],
+        bodies.angular_velocities_rad_s[b],
+    );
+    let na = qa * face.normal_a;
+    let sum = na + qb * face.normal_b;
+    // Antiparallel rotated normals (a 180° relative turn) leave no mean: keep a's.
+    let n = sum.try_normalize().unwrap_or(na);
+    let mut out = FaceOut::default();
+    for k in 0..3 {
+        let ra = qa * face.points_a_m[k];
+        let rb = qb * face.points_b_m[k];
+        let u = (cb + rb) - (ca + ra);
+        let vrel = (vb + wb.cross(rb)) - (va + wa.cross(ra));
+        let u_n = u.dot(n);
+        let v_n = vrel.dot(n);
+        let resp =
+            node_spring_response(law, &mut springs[k], u_n, u - n * u_n, v_n, vrel - n * v_n);
+        out.events[k] = resp.event;
+        if resp.event == SpringEvent::SnapBack || resp.event == SpringEvent::Broken {
+            continue;
+        }
+        let force = (n * resp.t_n_pa + resp.t_s_pa) * face.node_area_m2;
+        out.force_a += force;
+        out.torque_a += ra.cross(force);
+        out.force_b -= force;
+        out.torque_b -= rb.cross(force);
+        out.energy_j += resp.energy_j_m2 * face.node_area_m2;
+    }
+    out
+}

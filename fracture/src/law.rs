@@ -1,0 +1,207 @@
+//! The node-spring bond law: one pure function of the spring's state and its relative
+//! displacement and velocity, no allocation, plain `f64` arithmetic, so that the WGSL
+//! twin is a line-by-line transcription.
+//!
+//! Per unit area (PHYSICS.md, Bonds), with `⟨x⟩ = max(x, 0)`:
+//!
+//! - intact: `t_n = K_n u_n + β K_n v_n`, `t_s = K_s u_s + β K_s v_s`;
+//! - onset (elastic tractions, tension positive): `t_n ≥ σ̄` or `|t_s| ≥ C − μ_b t_n`;
+//!   record `δ_0 = sqrt(⟨u_n⟩² + |u_s|²)`, `T_0 = (K_n⟨u_n⟩² + K_s|u_s|²) / δ_0` and the
+//!   mixity `G_s/G_T = K_s|u_s|² / (K_n⟨u_n⟩² + K_s|u_s|²)`;
+//! - B-K: `G_c = G_Ic + (G_IIc − G_Ic)(G_s/G_T)^η`; final opening `δ_f = 2 G_c / T_0`;
+//! - snap-back: `δ_f ≤ δ_0` → broken at onset (counted by the caller);
+//! - softening: `D = δ_f(δ_max − δ_0) / (δ_max(δ_f − δ_0))`, clamped to `[0, 1]`, never
+//!   decreasing; `t = (1 − D) K u` (secant), except a closing normal part `u_n < 0`, which
+//!   keeps `K_n u_n`; no damping once softening has begun ("damping while intact");
+//! - broken when `D ≥ D_break`: zero traction from then on.
+//!
+//! **`T_0` choice.** PHYSICS.md writes `T_0 = sqrt(⟨t_n⟩² + |t_s|²)`. We use the traction
+//! that is work-conjugate to the effective opening, `T_0 = 2 W_0 / δ_0` with `W_0` the
+//! elastic energy per area at onset. The two are *identical* whenever `K_s = K_n` (the
+//! default) and in both pure modes; where `K_s ≠ K_n` in mixed mode only the conjugate form
+//! makes the work to separation equal `G_c` and makes "`δ_f ≤ δ_0` ⇔ the elastic energy at
+//! onset exceeds `G_c`" (the snap-back statement of PHYSICS.md) true. Proof: along a
+//! proportional path `(1 − D) δ = δ_0 (δ_f − δ)/(δ_f − δ_0)` is linear in δ, so the work is
+//! `K_eff · δ_0 δ_f / 2 = T_0 δ_f / 2 = G_c` with `K_eff δ_0 = T_0`.
+//!
+//! **Invariant:** the damage of a spring never decreases, and a broken spring stays broken
+//! with zero traction.
+
+use glam::DVec3;
+
+use crate::material::SpringLaw;
+
+/// Phase of a node spring.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[repr(u32)]
+pub enum SpringPhase {
+    /// Below the onset criterion: linear elastic and damped.
+    #[default]
+    Intact = 0,
+    /// Past onset: bilinear softening, damage `D ∈ [0, D_break)`.
+    Softening = 1,
+    /// Broken: no traction.
+    Broken = 2,
+}
+
+/// History of one node spring (everything the law needs besides the kinematics).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SpringState {
+    /// Current phase.
+    pub phase: SpringPhase,
+    /// Damage D ∈ [0, 1]; never decreases.
+    pub damage: f64,
+    /// Effective opening at onset δ_0, m (0 until onset).
+    pub delta_0_m: f64,
+    /// Final opening δ_f = 2 G_c / T_0, m (0 until onset).
+    pub delta_f_m: f64,
+    /// Largest effective opening reached since onset δ_max, m.
+    pub delta_max_m: f64,
+    /// Effective traction at onset T_0, Pa (0 until onset).
+    pub traction_0_pa: f64,
+    /// Mixed-mode toughness G_c from the mixity at onset, J/m² (0 until onset).
+    pub g_c_j_m2: f64,
+}
+
+/// What happened to a spring in one evaluation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[repr(u32)]
+pub enum SpringEvent {
+    /// Nothing changed phase.
+    #[default]
+    None = 0,
+    /// The onset criterion was met; softening began.
+    Onset = 1,
+    /// The onset criterion was met with `δ_f ≤ δ_0`: broken at onset.
+    SnapBack = 2,
+    /// The damage reached `D_break`: broken.
+    Broken = 3,
+}
+
+/// Tractions of one node spring (per unit area; times A_i they are the force on element
+/// `a`, the opposite on `b`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SpringResponse {
+    /// Normal traction t_n (tension positive, including damping), Pa.
+    pub t_n_pa: f64,
+    /// Shear traction vector t_s (including damping), Pa.
+    pub t_s_pa: DVec3,
+    /// Elastic (recoverable) energy stored per area, ½(t_n u_n + t_s·u_s) without the
+    /// damping part, J/m².
+    pub energy_j_m2: f64,
+    /// Phase change in this evaluation.
+    pub event: SpringEvent,
+}
+
+/// Damage of a softening spring at largest opening `delta_max` (bilinear law, clamped).
+#[inline]
+pub fn bilinear_damage(delta_0_m: f64, delta_f_m: f64, delta_max_m: f64) -> f64 {
+    if delta_max_m >= delta_f_m {
+        return 1.0;
+    }
+    if delta_max_m <= delta_0_m {
+        return 0.0;
+    }
+    (delta_f_m * (delta_max_m - delta_0_m) / (delta_max_m * (delta_f_m - delta_0_m)))
+        .clamp(0.0, 1.0)
+}
+
+/// Benzeggagh-Kenane mixed-mode toughness `G_Ic + (G_IIc − G_Ic) m^η`, `m = G_s/G_T ∈ [0, 1]`.
+#[inline]
+pub fn bk_toughness(law: &SpringLaw, shear_fraction: f64) -> f64 {
+    law.g_ic_j_m2
+        + (law.g_iic_j_m2 - law.g_ic_j_m2) * shear_fraction.clamp(0.0, 1.0).powf(law.bk_eta)
+}
+
+/// The onset criterion on elastic tractions: tension cut-off or Mohr-Coulomb.
+#[inline]
+pub fn onset_reached(law: &SpringLaw, t_n_pa: f64, t_s_mag_pa: f64) -> bool {
+    t_n_pa >= law.normal_strength_pa
+        || t_s_mag_pa >= law.cohesion_pa - law.internal_friction * t_n_pa
+}
+
+/// Evaluates one node spring and advances its state.
+///
+/// `u_n`, `u_s`: relative displacement of `b`'s material point from `a`'s, normal part
+/// (opening > 0) and tangential vector (⊥ n); `v_n`, `v_s`: the same split of the
+/// relative velocity. Pure apart from `state`; no allocation.
+#[inline]
+pub fn node_spring_response(
+    law: &SpringLaw,
+    state: &mut SpringState,
+    u_n: f64,
+    u_s: DVec3,
+    v_n: f64,
+    v_s: DVec3,
+) -> SpringResponse {
+    if state.phase == SpringPhase::Broken {
+        return SpringResponse::default();
+    }
+    let k_n = law.k_n_pa_m;
+    let k_s = law.k_s_pa_m;
+    let open = u_n.max(0.0);
+    let us2 = u_s.length_squared();
+    let delta = (open * open + us2).sqrt();
+    let mut event = SpringEvent::None;
+    if state.phase == SpringPhase::Intact {
+        let t_n = k_n * u_n;
+        let onset = delta > 0.0 && onset_reached(law, t_n, k_s * us2.sqrt());
+        if !onset {
+            let beta = law.damping_beta_s;
+            return SpringResponse {
+                t_n_pa: t_n + beta * k_n * v_n,
+                t_s_pa: u_s * k_s + v_s * (beta * k_s),
+                energy_j_m2: 0.5 * (k_n * u_n * u_n + k_s * us2),
+                event,
+            };
+        }
+        let w_n = k_n * open * open;
+        let w_s = k_s * us2;
+        let w_t = w_n + w_s;
+        let t_0 = w_t / delta;
+        let g_c = bk_toughness(law, w_s / w_t);
+        let delta_f = 2.0 * g_c / t_0;
+        state.delta_0_m = delta;
+        state.delta_f_m = delta_f;
+        state.delta_max_m = delta;
+        state.traction_0_pa = t_0;
+        state.g_c_j_m2 = g_c;
+        if delta_f <= delta {
+            state.phase = SpringPhase::Broken;
+            state.damage = 1.0;
+            return SpringResponse {
+                event: SpringEvent::SnapBack,
+                ..SpringResponse::default()
+            };
+        }
+        state.phase = SpringPhase::Softening;
+        event = SpringEvent::Onset;
+    }
+    if delta > state.delta_max_m {
+        state.delta_max_m = delta;
+    }
+    let d = bilinear_damage(state.delta_0_m, state.delta_f_m, state.delta_max_m);
+    if d > state.damage {
+        state.damage = d;
+    }
+    if state.damage >= law.d_break {
+        state.phase = SpringPhase::Broken;
+        return SpringResponse {
+            event: SpringEvent::Broken,
+            ..SpringResponse::default()
+        };
+    }
+    let keep = 1.0 - state.damage;
+    let t_n = if u_n < 0.0 {
+        k_n * u_n
+    } else {
+        keep * k_n * u_n
+    };
+    let t_s = u_s * (keep * k_s);
+    SpringResponse {
+        t_n_pa: t_n,
+        t_s_pa: t_s,
+        energy_j_m2: 0.5 * (t_n * u_n + t_s.dot(u_s)),
+        event,
+    }
+}

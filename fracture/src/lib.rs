@@ -1,0 +1,69 @@
+//! # krossa-fracture
+//!
+//! Breakage of bonded rocks: the face bonds between the elements of a rock (one node spring
+//! at each node of each shared face), their cohesive damage law, the fragments they leave,
+//! and the breakable trigger that turns a rigid rock into its bonded elements. The `dem`
+//! crate schedules these; it does not re-implement them.
+//!
+//! ## The node-spring law ([`node_spring_response`])
+//!
+//! Per shared face of area `A_F`, each node spring has tributary area `A_i = A_F/3`,
+//! stiffness per area `K_n = E_b / L_b` (`L_b = 2 r_d`, the core gap) and `K_s = ratio·K_n`.
+//! Tractions `t_n = K_n u_n`, `t_s = K_s u_s` plus `β K v_rel` damping while intact. Onset
+//! (tension positive): `t_n ≥ σ̄` or `|t_s| ≥ C − μ_b t_n`. At onset the effective opening
+//! `δ_0 = sqrt(⟨u_n⟩² + |u_s|²)`, traction `T_0` and the Benzeggagh-Kenane toughness
+//! `G_c = G_Ic + (G_IIc − G_Ic)(G_s/G_T)^η` fix the bilinear softening `δ_f = 2 G_c/T_0`,
+//! `D = δ_f(δ_max − δ_0)/(δ_max(δ_f − δ_0))`; tractions `(1 − D) K u` (secant), a closing
+//! normal part at full stiffness; snap-back (`δ_f ≤ δ_0`) breaks at onset and is counted;
+//! a spring breaks at `D ≥ D_break`. Work to separation per area = `G_c` exactly.
+//!
+//! **Invariant:** damage never decreases; a broken spring carries no force.
+//!
+//! **Invariant:** a face bond is broken exactly when its three springs are, and two elements
+//! are [`BondSet::is_bonded`] (no contact between them) until then.
+//!
+//! **Invariant:** [`BondSet::accumulate`] is bit-identical whatever the thread count (per-face
+//! records reduced in face order).
+//!
+//! **Invariant:** [`BreakableRock::break_into_elements`] conserves linear and angular
+//! momentum to round-off (the rigid rock's mass properties are built from its elements).
+//!
+//! ## Fragments
+//!
+//! Connected components over unbroken bonds ([`FragmentTracker`], lazily rebuilt per
+//! touched fragment); sieve size = second-largest side of an oriented bounding box
+//! ([`obb`]).
+//!
+//! ## Use from a DEM step
+//!
+//! ```text
+//! let law = material.spring_law(r_d)?;                 // validates, K_n = E_b / 2 r_d
+//! let rock = BreakableRock::from_mesh(&mesh, rho)?;      // elements + rigid rock
+//! let frames = rock.element_frames_mesh();
+//! let mut bonds = BondSet::build(law, &[BondedRock { mesh: &mesh, first_element, frames: &frames }])?;
+//! // each step, after positions/velocities are known:
+//! let report = bonds.accumulate(&BodyStates { .. }, &mut forces, &mut torques)?;
+//! fragments.on_faces_broken(&bonds, &report.broken_faces);
+//! // contact filter: skip pairs with bonds.is_bonded(a, b)
+//! ```
+
+mod bonds;
+mod error;
+mod fragments;
+mod law;
+mod material;
+pub mod obb;
+mod trigger;
+
+pub use bonds::{
+    BodyStates, BondSet, BondStepReport, BondTotals, BondedRock, ElementFrame, FaceBond, NO_FACE,
+    PARALLEL_MIN_FACES,
+};
+pub use error::{FractureError, Result};
+pub use fragments::{Fragment, FragmentSize, FragmentTracker, PsdPoint, size_distribution};
+pub use law::{
+    SpringEvent, SpringPhase, SpringResponse, SpringState, bilinear_damage, bk_toughness,
+    node_spring_response, onset_reached,
+};
+pub use material::{BondMaterial, SpringLaw};
+pub use trigger::{BodyState, BreakTrigger, BreakableRock, ElementBody};
