@@ -444,15 +444,14 @@ fn face_response(
     // Antiparallel rotated normals (a 180° relative turn) leave no mean: keep a's.
     let n = sum.try_normalize().unwrap_or(na);
     let mut out = FaceOut::default();
-    for k in 0..3 {
+    for (k, spring) in springs.iter_mut().enumerate() {
         let ra = qa * face.points_a_m[k];
         let rb = qb * face.points_b_m[k];
         let u = (cb + rb) - (ca + ra);
         let vrel = (vb + wb.cross(rb)) - (va + wa.cross(ra));
         let u_n = u.dot(n);
         let v_n = vrel.dot(n);
-        let resp =
-            node_spring_response(law, &mut springs[k], u_n, u - n * u_n, v_n, vrel - n * v_n);
+        let resp = node_spring_response(law, spring, u_n, u - n * u_n, v_n, vrel - n * v_n);
         out.events[k] = resp.event;
         if resp.event == SpringEvent::SnapBack || resp.event == SpringEvent::Broken {
             continue;

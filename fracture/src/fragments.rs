@@ -263,7 +263,7 @@ impl FragmentTracker {
 /// ascending, the last at 1 (empty for no mass).
 pub fn size_distribution(sizes: &[FragmentSize]) -> Vec<PsdPoint> {
     let total: f64 = sizes.iter().map(|s| s.mass_kg).sum();
-    if !(total > 0.0) {
+    if total.is_nan() || total <= 0.0 {
         return Vec::new();
     }
     let mut sorted: Vec<(f64, f64)> = sizes.iter().map(|s| (s.sieve_size_m, s.mass_kg)).collect();

@@ -24,6 +24,11 @@
 //! proportional path `(1 − D) δ = δ_0 (δ_f − δ)/(δ_f − δ_0)` is linear in δ, so the work is
 //! `K_eff · δ_0 δ_f / 2 = T_0 δ_f / 2 = G_c` with `K_eff δ_0 = T_0`.
 //!
+//! **Energy left at the break.** A spring breaking at `D_break < 1` still carries
+//! `T ≈ (1 − D_break)(δ_f/δ_0) T_0`, so it releases `G_c` less roughly `((1 − D_break)δ_f/δ_0)² G_c`
+//! (0.08% for the paper's mode I, 2% for a ductile δ_f/δ_0 = 18); `D_break = 1` releases
+//! `G_c` exactly.
+//!
 //! **Invariant:** the damage of a spring never decreases, and a broken spring stays broken
 //! with zero traction.
 

@@ -62,8 +62,8 @@ impl BondMaterial {
     /// Checks every parameter; the error names the first offending key.
     ///
     /// Strengths, toughnesses, the modulus, the stiffness ratio and η must be finite and
-    /// > 0 (a zero strength or toughness has no fracture process to model); μ_b and β
-    /// finite and ≥ 0; D_break in (0, 1].
+    /// positive (a zero strength or toughness has no fracture process to model); μ_b and
+    /// β finite and non-negative; D_break in (0, 1].
     pub fn validate(&self) -> Result<()> {
         let positive: [(&'static str, f64); 7] = [
             ("normal_strength_pa", self.normal_strength_pa),
@@ -175,7 +175,8 @@ mod tests {
     /// Each bad value is reported under its own key.
     #[test]
     fn bad_parameters_name_their_key() {
-        let cases: [(&str, fn(&mut BondMaterial)); 9] = [
+        type Spoil = fn(&mut BondMaterial);
+        let cases: [(&str, Spoil); 9] = [
             ("normal_strength_pa", |m| m.normal_strength_pa = -1.0),
             ("cohesion_pa", |m| m.cohesion_pa = -3.0e7),
             ("g_ic_j_m2", |m| m.g_ic_j_m2 = -200.0),
