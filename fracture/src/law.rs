@@ -1,6 +1,6 @@
 //! The node-spring bond law: one pure function of the spring's state and its relative
 //! displacement and velocity, no allocation, plain `f64` arithmetic, so that the WGSL
-//! twin is a line-by-line transcription.
+//! twin (`law.wgsl`, [`crate::LAW_WGSL`]) is a line-by-line transcription in f32.
 //!
 //! Per unit area (PHYSICS.md, Bonds), with `⟨x⟩ = max(x, 0)`:
 //!
@@ -66,6 +66,41 @@ pub struct SpringState {
     pub traction_0_pa: f64,
     /// Mixed-mode toughness G_c from the mixity at onset, J/m² (0 until onset).
     pub g_c_j_m2: f64,
+}
+
+impl SpringState {
+    /// The state as the WGSL `SpringState` struct of `law.wgsl` (8 × 32-bit words: the
+    /// phase as u32, then the f32 fields in declaration order, one padding word).
+    pub fn to_wgsl_words(&self) -> [u32; 8] {
+        [
+            self.phase as u32,
+            (self.damage as f32).to_bits(),
+            (self.delta_0_m as f32).to_bits(),
+            (self.delta_f_m as f32).to_bits(),
+            (self.delta_max_m as f32).to_bits(),
+            (self.traction_0_pa as f32).to_bits(),
+            (self.g_c_j_m2 as f32).to_bits(),
+            0,
+        ]
+    }
+
+    /// Inverse of [`Self::to_wgsl_words`] (an unknown phase word reads as broken).
+    pub fn from_wgsl_words(w: [u32; 8]) -> Self {
+        let f = |k: usize| f64::from(f32::from_bits(w[k]));
+        Self {
+            phase: match w[0] {
+                0 => SpringPhase::Intact,
+                1 => SpringPhase::Softening,
+                _ => SpringPhase::Broken,
+            },
+            damage: f(1),
+            delta_0_m: f(2),
+            delta_f_m: f(3),
+            delta_max_m: f(4),
+            traction_0_pa: f(5),
+            g_c_j_m2: f(6),
+        }
+    }
 }
 
 /// What happened to a spring in one evaluation.

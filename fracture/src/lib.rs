@@ -66,4 +66,9 @@ pub use law::{
     node_spring_response, onset_reached,
 };
 pub use material::{BondMaterial, SpringLaw};
+/// WGSL source of the node-spring law (`node_spring_response` and its helpers, the
+/// `SpringLaw` / `SpringState` / `SpringResponse` structs), for the GPU backend to prepend
+/// to its bond kernel. Layouts: [`SpringLaw::to_wgsl_f32`], [`SpringState::to_wgsl_words`].
+pub const LAW_WGSL: &str = include_str!("law.wgsl");
+
 pub use trigger::{BodyState, BreakTrigger, BreakableRock, ElementBody};

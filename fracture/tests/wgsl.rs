@@ -1,0 +1,57 @@
+//! The WGSL twin of the bond law parses and validates (naga, no GPU needed), its structs
+//! have the byte layout the Rust packers write, and its entry points are the Rust names.
+
+use krossa_fracture::{BondMaterial, LAW_WGSL, SpringPhase, SpringState};
+
+#[test]
+fn law_wgsl_validates_and_matches_layouts() {
+    let module = naga::front::wgsl::parse_str(LAW_WGSL).expect("law.wgsl parses");
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::default(),
+    )
+    .validate(&module)
+    .expect("law.wgsl validates");
+    let mut layouter = naga::proc::Layouter::default();
+    layouter.update(module.to_ctx()).unwrap();
+    let size_of = |name: &str| {
+        let (handle, _) = module
+            .types
+            .iter()
+            .find(|(_, t)| t.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("struct {name}"));
+        layouter[handle].size
+    };
+    let law = BondMaterial::paper_table1().spring_law(0.5e-3).unwrap();
+    assert_eq!(size_of("SpringLaw") as usize, 4 * law.to_wgsl_f32().len());
+    assert_eq!(
+        size_of("SpringState") as usize,
+        4 * SpringState::default().to_wgsl_words().len()
+    );
+    for f in [
+        "node_spring_response",
+        "bilinear_damage",
+        "bk_toughness",
+        "onset_reached",
+    ] {
+        assert!(
+            module
+                .functions
+                .iter()
+                .any(|(_, func)| func.name.as_deref() == Some(f)),
+            "{f}"
+        );
+    }
+    let s = SpringState {
+        phase: SpringPhase::Softening,
+        damage: 0.25,
+        delta_0_m: 2.0e-5,
+        delta_f_m: 6.0e-5,
+        delta_max_m: 3.0e-5,
+        traction_0_pa: 6.0e6,
+        g_c_j_m2: 200.0,
+    };
+    let back = SpringState::from_wgsl_words(s.to_wgsl_words());
+    assert_eq!(back.phase, s.phase);
+    assert!((back.delta_f_m - s.delta_f_m).abs() < 1e-7 * s.delta_f_m);
+}
