@@ -24,6 +24,7 @@
 use glam::{DQuat, DVec3};
 use krossa_geometry::{TetMesh, face_adjacency};
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 use crate::error::{FractureError, Result};
 use crate::law::{SpringEvent, SpringPhase, SpringState, node_spring_response};
@@ -57,7 +58,7 @@ pub struct BondedRock<'a> {
 }
 
 /// The geometry of one face bond (constant after set-up).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct FaceBond {
     /// Global element indices `[a, b]`, `a < b`; the normal points from a to b.
     pub elements: [u32; 2],
@@ -102,7 +103,7 @@ pub struct BondStepReport {
 }
 
 /// Running totals since set-up.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct BondTotals {
     /// Springs that began softening.
     pub onsets: u64,
@@ -125,7 +126,10 @@ struct FaceOut {
 }
 
 /// All face bonds of a set of rocks, with their damage state.
-#[derive(Debug, Clone)]
+///
+/// Serialisable (for checkpoints): the geometry, the spring states and the totals; the
+/// per-step scratch is not stored.
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct BondSet {
     law: SpringLaw,
     faces: Vec<FaceBond>,
@@ -135,7 +139,22 @@ pub struct BondSet {
     element_vertices_body: Vec<[DVec3; 4]>,
     element_in_rock: Vec<bool>,
     totals: BondTotals,
+    #[serde(skip)]
     scratch: Vec<FaceOut>,
+}
+
+/// Equality of the stored state (the per-step scratch is not state).
+impl PartialEq for BondSet {
+    fn eq(&self, other: &Self) -> bool {
+        self.law == other.law
+            && self.faces == other.faces
+            && self.springs == other.springs
+            && self.face_broken == other.face_broken
+            && self.element_faces == other.element_faces
+            && self.element_vertices_body == other.element_vertices_body
+            && self.element_in_rock == other.element_in_rock
+            && self.totals == other.totals
+    }
 }
 
 fn dv(p: [f64; 3]) -> DVec3 {

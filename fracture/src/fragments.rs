@@ -18,6 +18,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 
 use glam::{DQuat, DVec3};
+use serde::{Deserialize, Serialize};
 
 use crate::bonds::{BondSet, NO_FACE};
 use crate::error::{FractureError, Result};
@@ -59,7 +60,7 @@ pub struct PsdPoint {
 }
 
 /// Tracks the fragments of the bonded rocks of a [`BondSet`].
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FragmentTracker {
     label: Vec<u32>,
     groups: BTreeMap<u32, Vec<u32>>,

@@ -33,11 +33,12 @@
 //! with zero traction.
 
 use glam::DVec3;
+use serde::{Deserialize, Serialize};
 
 use crate::material::SpringLaw;
 
 /// Phase of a node spring.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[repr(u32)]
 pub enum SpringPhase {
     /// Below the onset criterion: linear elastic and damped.
@@ -50,7 +51,7 @@ pub enum SpringPhase {
 }
 
 /// History of one node spring (everything the law needs besides the kinematics).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct SpringState {
     /// Current phase.
     pub phase: SpringPhase,

@@ -136,7 +136,7 @@ impl BondMaterial {
 ///
 /// Plain `f64` fields so that the WGSL twin can hold the same record (as `f32`) in a
 /// uniform buffer. Build it with [`BondMaterial::spring_law`], which validates.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SpringLaw {
     /// Normal stiffness per area K_n = E_b / (2 r_d), Pa/m.
     pub k_n_pa_m: f64,

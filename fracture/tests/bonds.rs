@@ -384,3 +384,33 @@ fn several_rocks() {
     }];
     assert!(BondSet::build(law(|_| {}), &short).is_err());
 }
+
+/// Checkpoint: a damaged bond set and its fragment tracker survive a JSON round trip, and
+/// the restored set continues bit-identically.
+#[test]
+fn checkpoint_round_trip() {
+    let mesh = kuhn_box([2, 2, 2], 0.02, [0.0; 3]);
+    let mut sc = scene(&mesh, law(|_| {}));
+    let mut s = soa(&sc.states);
+    let masses: Vec<f64> = sc.rock.elements.iter().map(|e| e.mass_kg).collect();
+    let mut tracker = FragmentTracker::new(&sc.bonds, &masses).unwrap();
+    let push = |s: &mut Soa, k: usize| {
+        for (e, x) in s.x.iter_mut().enumerate() {
+            *x += DVec3::new((e as f64 + k as f64).sin(), 0.0, 0.0) * 2e-5;
+        }
+    };
+    for k in 0..3 {
+        push(&mut s, k);
+        let r = forces(&mut sc.bonds, &s).2;
+        tracker.on_faces_broken(&sc.bonds, &r.broken_faces);
+    }
+    assert!(sc.bonds.totals().onsets + sc.bonds.totals().snap_backs > 0);
+    let text = serde_json::to_string(&(&sc.bonds, &tracker)).unwrap();
+    let (mut bonds, mut back): (BondSet, FragmentTracker) = serde_json::from_str(&text).unwrap();
+    assert!(bonds == sc.bonds && back == tracker);
+    push(&mut s, 3);
+    let (fa, ta, ra) = forces(&mut sc.bonds, &s);
+    let (fb, tb, rb) = forces(&mut bonds, &s);
+    assert_eq!((fa, ta, ra), (fb, tb, rb));
+    assert_eq!(back.fragments(&bonds), tracker.fragments(&sc.bonds));
+}
