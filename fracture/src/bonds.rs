@@ -162,11 +162,36 @@ fn dv(p: [f64; 3]) -> DVec3 {
 }
 
 impl BondSet {
-    /// Bonds every shared face of every rock. Global element ranges must not overlap;
-    /// every frame must be finite with a unit quaternion (|q| within 1e-9 of 1).
+    /// An empty set following `law` (rocks are added with [`Self::add_rocks`]).
+    pub fn new(law: SpringLaw) -> Self {
+        BondSet {
+            law,
+            faces: Vec::new(),
+            springs: Vec::new(),
+            face_broken: Vec::new(),
+            element_faces: Vec::new(),
+            element_vertices_body: Vec::new(),
+            element_in_rock: Vec::new(),
+            totals: BondTotals::default(),
+            scratch: Vec::new(),
+        }
+    }
+
+    /// Bonds every shared face of every rock: [`Self::new`] then [`Self::add_rocks`].
     pub fn build(law: SpringLaw, rocks: &[BondedRock<'_>]) -> Result<Self> {
-        let mut n_elements = 0usize;
+        let mut set = Self::new(law);
+        set.add_rocks(rocks)?;
+        Ok(set)
+    }
+
+    /// Adds rocks (e.g. when rigid rocks are converted by the breakable trigger). Global
+    /// element ranges must not overlap each other or a rock already in the set; every
+    /// frame must be finite with a unit quaternion (|q| within 1e-9 of 1). On error the
+    /// set is unchanged.
+    pub fn add_rocks(&mut self, rocks: &[BondedRock<'_>]) -> Result<()> {
+        let mut n_elements = self.element_faces.len();
         let mut ranges: Vec<(usize, usize)> = Vec::with_capacity(rocks.len());
+        let mut adjacencies = Vec::with_capacity(rocks.len());
         for (r, rock) in rocks.iter().enumerate() {
             rock.mesh.validate()?;
             if rock.frames.len() != rock.mesh.tets.len() {
@@ -193,8 +218,16 @@ impl BondSet {
                     "rock {r}: element indices exceed u32"
                 )));
             }
+            if let Some(e) =
+                (start..end.min(self.element_in_rock.len())).find(|&e| self.element_in_rock[e])
+            {
+                return Err(FractureError::InvalidInput(format!(
+                    "rock {r}: element {e} already belongs to a bonded rock"
+                )));
+            }
             ranges.push((start, end));
             n_elements = n_elements.max(end);
+            adjacencies.push(face_adjacency(rock.mesh)?);
         }
         let mut sorted = ranges.clone();
         sorted.sort_unstable();
@@ -204,18 +237,12 @@ impl BondSet {
                 w[0], w[1]
             )));
         }
-        let mut set = BondSet {
-            law,
-            faces: Vec::new(),
-            springs: Vec::new(),
-            face_broken: Vec::new(),
-            element_faces: vec![[NO_FACE; 4]; n_elements],
-            element_vertices_body: vec![[DVec3::ZERO; 4]; n_elements],
-            element_in_rock: vec![false; n_elements],
-            totals: BondTotals::default(),
-            scratch: Vec::new(),
-        };
-        for rock in rocks {
+        let set = self;
+        set.element_faces.resize(n_elements, [NO_FACE; 4]);
+        set.element_vertices_body
+            .resize(n_elements, [DVec3::ZERO; 4]);
+        set.element_in_rock.resize(n_elements, false);
+        for (rock, adjacency) in rocks.iter().zip(&adjacencies) {
             let base = rock.first_element as usize;
             let mesh = rock.mesh;
             for (t, frame) in rock.frames.iter().enumerate() {
@@ -224,7 +251,6 @@ impl BondSet {
                 set.element_vertices_body[base + t] = pts.map(|p| inv * (dv(p) - frame.position_m));
                 set.element_in_rock[base + t] = true;
             }
-            let adjacency = face_adjacency(mesh)?;
             for shared in &adjacency.shared {
                 let [la, lb] = shared.elements.map(|e| e as usize);
                 let (fa, fb) = (rock.frames[la], rock.frames[lb]);
@@ -256,9 +282,10 @@ impl BondSet {
                 set.faces.push(face);
             }
         }
-        set.springs = vec![[SpringState::default(); 3]; set.faces.len()];
-        set.face_broken = vec![false; set.faces.len()];
-        Ok(set)
+        set.springs
+            .resize(set.faces.len(), [SpringState::default(); 3]);
+        set.face_broken.resize(set.faces.len(), false);
+        Ok(())
     }
 
     /// The law the springs follow.

@@ -121,17 +121,22 @@ fn components(bonds: &BondSet, members: &[u32]) -> BTreeMap<u32, Vec<u32>> {
     out
 }
 
+fn check_len(name: &'static str, expected: usize, got: usize) -> Result<()> {
+    if got < expected {
+        return Err(FractureError::StateLength {
+            name,
+            expected,
+            got,
+        });
+    }
+    Ok(())
+}
+
 impl FragmentTracker {
     /// Components of every bonded rock's elements; `masses_kg` per global element.
     pub fn new(bonds: &BondSet, masses_kg: &[f64]) -> Result<Self> {
         let n = bonds.element_count();
-        if masses_kg.len() < n {
-            return Err(FractureError::StateLength {
-                name: "masses_kg",
-                expected: n,
-                got: masses_kg.len(),
-            });
-        }
+        check_len("masses_kg", n, masses_kg.len())?;
         let members: Vec<u32> = (0..n as u32)
             .filter(|&e| bonds.element_in_rock(e as usize))
             .collect();
@@ -148,6 +153,28 @@ impl FragmentTracker {
             dirty: BTreeSet::new(),
             masses_kg: masses_kg[..n].to_vec(),
         })
+    }
+
+    /// Takes in the elements of rocks added to `bonds` since the tracker was built (see
+    /// [`BondSet::add_rocks`]), each rock's elements as new fragments; `masses_kg` per
+    /// global element.
+    pub fn add_new_elements(&mut self, bonds: &BondSet, masses_kg: &[f64]) -> Result<()> {
+        let n = bonds.element_count();
+        check_len("masses_kg", n, masses_kg.len())?;
+        let old = self.label.len();
+        self.label.resize(n, u32::MAX);
+        self.masses_kg.resize(n, 0.0);
+        self.masses_kg[old..n].copy_from_slice(&masses_kg[old..n]);
+        let members: Vec<u32> = (0..n as u32)
+            .filter(|&e| bonds.element_in_rock(e as usize) && self.label[e as usize] == u32::MAX)
+            .collect();
+        for (id, elems) in components(bonds, &members) {
+            for &e in &elems {
+                self.label[e as usize] = id;
+            }
+            self.groups.insert(id, elems);
+        }
+        Ok(())
     }
 
     /// Records broken faces (from [`crate::BondStepReport::broken_faces`]); the fragments
@@ -215,18 +242,8 @@ impl FragmentTracker {
         orientations: &[DQuat],
     ) -> Result<Vec<FragmentSize>> {
         let n = bonds.element_count();
-        for (name, got) in [
-            ("positions_m", positions_m.len()),
-            ("orientations", orientations.len()),
-        ] {
-            if got < n {
-                return Err(FractureError::StateLength {
-                    name,
-                    expected: n,
-                    got,
-                });
-            }
-        }
+        check_len("positions_m", n, positions_m.len())?;
+        check_len("orientations", n, orientations.len())?;
         self.refresh(bonds);
         let mut out = Vec::with_capacity(self.groups.len());
         let mut points = Vec::new();

@@ -377,6 +377,17 @@ fn several_rocks() {
     );
     let overlapping = pair(12);
     assert!(BondSet::build(law(|_| {}), &overlapping).is_err());
+    // Adding the second rock later gives the same set and fragments.
+    let mut grown = BondSet::build(law(|_| {}), &rocks[..1]).unwrap();
+    let mut late = FragmentTracker::new(&grown, &masses[..16]).unwrap();
+    grown.add_rocks(&rocks[1..]).unwrap();
+    assert!(grown == bonds);
+    late.add_new_elements(&grown, &masses).unwrap();
+    assert_eq!(late.fragments(&grown), frags);
+    assert!(
+        grown.add_rocks(&rocks[1..]).is_err(),
+        "elements already bonded"
+    );
     let short = [BondedRock {
         mesh: &m1,
         first_element: 0,
