@@ -1,7 +1,9 @@
 //! One module per `krossa` subcommand: each has a clap `Args` struct and a `run` fn.
 
+pub mod bench;
 pub mod chain;
 pub mod example;
 pub mod fatigue;
+pub mod run;
 pub mod shaft;
 pub mod spectrum;
