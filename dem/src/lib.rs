@@ -14,7 +14,10 @@
 //!    skin since the last rebuild. A rebuild takes the cell-grid sphere pairs and keeps
 //!    those whose dilated cores are within the skin (the narrow phase with radii grown by
 //!    half the skin), so each step only visits near pairs;
-//! 4. contact forces from `krossa-contact` (parallel over fixed chunks of pairs);
+//! 4. contact forces from `krossa-contact` (parallel over fixed chunks of pairs), then the
+//!    face-bond forces of `krossa-fracture` ([`World::add_bonded_rock`]): bonded element
+//!    pairs have no contact; a pair whose face bond broke enters the contact pair list at
+//!    the next step (its elements are then ~δ_f apart, so nothing is missed);
 //! 5. half kick with the new forces.
 //!
 //! Stable step: dt_c = 0.17 √(m_min/k_max) ([`World::stable_time_step`]); a larger
@@ -58,6 +61,9 @@ pub enum DemError {
     /// A contact-layer error (shape, wall mesh, law parameter).
     #[error(transparent)]
     Contact(#[from] krossa_contact::ContactError),
+    /// A bond-layer error (bond material, bonded rock set-up).
+    #[error(transparent)]
+    Fracture(#[from] krossa_fracture::FractureError),
     /// A geometry-layer error (mass properties, dilation).
     #[error(transparent)]
     Geometry(#[from] krossa_geometry::GeometryError),

@@ -7,6 +7,8 @@ use krossa_contact::{
     PairForce, PairHistory, Pose, PosedWall, RigidMotion, WallContact, WallScratch, body_contacts,
     max_displacement, resolve_pair, sphere_pairs, triangle_pairs, wall_contacts,
 };
+use krossa_fracture::{BodyStates, BondSet, BondedRock, BreakableRock, ElementFrame, SpringLaw};
+use krossa_geometry::TetMesh;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -95,9 +97,9 @@ pub struct Bodies {
     pub core_radius_m: Vec<f64>,
     /// Whether the body takes part (false after it left the domain).
     pub active: Vec<bool>,
-    /// Contact force of the last force evaluation (N).
+    /// Contact and bond force of the last force evaluation (N).
     pub force: Vec<DVec3>,
-    /// Contact moment about the centre of mass of the last force evaluation (N m).
+    /// Contact and bond moment about the centre of mass of the last force evaluation (N m).
     pub torque: Vec<DVec3>,
 }
 
@@ -189,6 +191,11 @@ pub struct WorldState {
     pub triangle_steps: u64,
     /// Counted events.
     pub events: Events,
+    /// Face bonds between the elements of bonded rocks (`None` until the first
+    /// [`World::add_bonded_rock`]).
+    pub bonds: Option<BondSet>,
+    /// Faces broken since the last [`World::take_broken_faces`], ascending within a step.
+    pub broken_faces: Vec<u32>,
 }
 
 /// A DEM world: settings, walls and state.
@@ -289,6 +296,12 @@ impl World {
         &mut self,
         bodies: Vec<BodyInit>,
     ) -> Result<std::ops::Range<usize>, DemError> {
+        let range = self.push_bodies(bodies)?;
+        self.settle_new_bodies(range.start)?;
+        Ok(range)
+    }
+
+    fn push_bodies(&mut self, bodies: Vec<BodyInit>) -> Result<std::ops::Range<usize>, DemError> {
         let first = self.state.bodies.len();
         for (k, init) in bodies.into_iter().enumerate() {
             self.push_body(init).map_err(|e| match e {
@@ -299,14 +312,18 @@ impl World {
                 other => other,
             })?;
         }
-        let range = first..self.state.bodies.len();
+        Ok(first..self.state.bodies.len())
+    }
+
+    /// Skin, time-step guard, pair lists, overlap check and forces after adding bodies
+    /// from index `first` on.
+    fn settle_new_bodies(&mut self, first: usize) -> Result<(), DemError> {
         self.update_skin();
         self.check_time_step()?;
         self.omega = self.compute_omega();
         self.rebuild(None);
         self.check_overlaps(first)?;
-        self.compute_forces(None);
-        Ok(range)
+        self.compute_forces(None)
     }
 
     fn push_body(&mut self, init: BodyInit) -> Result<(), DemError> {
@@ -385,7 +402,19 @@ impl World {
             law.normal_stiffness(law.impact_overlap(m_eff, v, r_max), r_max)
         };
         let k_max = k(&self.body_law, 0.5 * m_max).max(k(&self.wall_law, m_max));
-        Some(0.17 * (m_min / k_max).sqrt())
+        let mut dt_c = 0.17 * (m_min / k_max).sqrt();
+        if let Some(bonds) = &self.state.bonds {
+            // Each element against the sum of its bond springs (in parallel), with the
+            // same translational / rotational mass as above.
+            for (i, k_e) in bonds.element_stiffness_n_m().iter().enumerate() {
+                if *k_e > 0.0 && i < b.len() {
+                    let rho = b.core_radius_m[i] + b.dilation_m[i];
+                    let m = b.mass_kg[i].min(b.inertia_kg_m2[i].min_element() / (rho * rho));
+                    dt_c = dt_c.min(0.17 * (m / k_e).sqrt());
+                }
+            }
+        }
+        Some(dt_c)
     }
 
     fn check_time_step(&mut self) -> Result<(), DemError> {
@@ -577,6 +606,9 @@ impl World {
         if !self.state.excluded.is_empty() {
             pairs.retain(|p| self.state.excluded.binary_search(p).is_err());
         }
+        if let Some(bonds) = &self.state.bonds {
+            pairs.retain(|p| !bonds.is_bonded(p[0], p[1]));
+        }
         let half_skin = 0.5 * self.skin_m;
         let near = |chunk: &[[u32; 2]], s: &mut (NarrowScratch, Vec<FeatureContact>)| {
             chunk
@@ -654,7 +686,7 @@ impl World {
 
     /// Evaluates all contact forces at the current state (parallel over fixed chunks of
     /// pairs, reduced in pair order: bit-identical for any thread count).
-    fn compute_forces(&mut self, pool: Option<&rayon::ThreadPool>) {
+    fn compute_forces(&mut self, pool: Option<&rayon::ThreadPool>) -> Result<(), DemError> {
         let dt = self.config.time_step_s;
         let n_pairs = self.state.pairs.pairs.len();
         let body_chunk = |c: usize, scratch: &mut (NarrowScratch, Vec<FeatureContact>)| {
@@ -839,6 +871,25 @@ impl World {
         self.times.body_contacts_s += (t1 - t0).as_secs_f64();
         self.times.wall_contacts_s += (t2 - t1).as_secs_f64();
         self.times.reduce_s += t2.elapsed().as_secs_f64();
+        if let Some(bonds) = st.bonds.as_mut() {
+            let b = &mut st.bodies;
+            let states = BodyStates {
+                positions_m: &b.position,
+                orientations: &b.rotation,
+                velocities_m_s: &b.velocity,
+                angular_velocities_rad_s: &self.omega,
+            };
+            let mut run = || bonds.accumulate(&states, &mut b.force, &mut b.torque);
+            let report = match pool {
+                Some(pool) => pool.install(run),
+                None => run(),
+            }?;
+            if !report.broken_faces.is_empty() {
+                st.rebuild_pending = true;
+                st.broken_faces.extend_from_slice(&report.broken_faces);
+            }
+        }
+        Ok(())
     }
 
     /// One velocity-Verlet step on the CPU (the reference backend's step).
@@ -907,7 +958,7 @@ impl World {
             self.rebuild(Some(pool));
         }
         let t_forces = std::time::Instant::now();
-        self.compute_forces(Some(pool));
+        self.compute_forces(Some(pool))?;
         let t_kick = std::time::Instant::now();
         {
             let b = &mut self.state.bodies;
@@ -973,6 +1024,75 @@ impl World {
             }
         }
         Ok(())
+    }
+
+    /// Adds a rock as bonded tetrahedral elements: one body per tetrahedron of `mesh`
+    /// (world coordinates; cores shrunk by `dilation_radius_m`, mass and inertia of the
+    /// tetrahedra at `density_kg_m3`), moving with the rigid velocity field
+    /// `v + ω × (x − c)` about the elements' centre of mass c, bonded across every shared
+    /// face by `law`. All bonded rocks of a world share one law (the first call sets it).
+    /// Returns the new bodies' indices.
+    ///
+    /// # Errors
+    /// Invalid mesh or density, thin elements, a law different from the world's, and the
+    /// errors of [`World::add_bodies`].
+    pub fn add_bonded_rock(
+        &mut self,
+        mesh: &TetMesh,
+        dilation_radius_m: f64,
+        density_kg_m3: f64,
+        law: &SpringLaw,
+        velocity_m_s: DVec3,
+        angular_velocity_rad_s: DVec3,
+    ) -> Result<std::ops::Range<usize>, DemError> {
+        if let Some(bonds) = &self.state.bonds
+            && bonds.law() != law
+        {
+            return Err(DemError::InvalidConfig(
+                "all bonded rocks of a world share one bond law".into(),
+            ));
+        }
+        let rock = BreakableRock::from_mesh(mesh, density_kg_m3)?;
+        let centre = rock.centre_of_mass_mesh_m;
+        let mut inits = Vec::with_capacity(mesh.tets.len());
+        for t in 0..mesh.tets.len() {
+            let corners = mesh.tet_points(t).map(|p| DVec3::new(p[0], p[1], p[2]));
+            let mut init = BodyInit::tetrahedron(corners, dilation_radius_m, density_kg_m3)?;
+            init.velocity_m_s =
+                velocity_m_s + angular_velocity_rad_s.cross(init.center_of_mass_m - centre);
+            init.angular_velocity_rad_s = angular_velocity_rad_s;
+            inits.push(init);
+        }
+        // Bonds first (from the exact frames the bodies get), so that the new elements
+        // never see each other as contacts.
+        let range = self.push_bodies(inits)?;
+        let first = range.start;
+        let b = &self.state.bodies;
+        let frames: Vec<ElementFrame> = range
+            .clone()
+            .map(|i| ElementFrame {
+                position_m: b.position[i],
+                orientation: b.rotation[i],
+            })
+            .collect();
+        let bonds = self.state.bonds.get_or_insert_with(|| BondSet::new(*law));
+        bonds.add_rocks(&[BondedRock {
+            mesh,
+            first_element: first as u32,
+            frames: &frames,
+        }])?;
+        self.settle_new_bodies(first)?;
+        Ok(range)
+    }
+
+    /// The face bonds (`None` before the first bonded rock).
+    pub fn bonds(&self) -> Option<&BondSet> {
+        self.state.bonds.as_ref()
+    }
+
+    /// The faces broken since the last call (for a fragment tracker), emptying the list.
+    pub fn take_broken_faces(&mut self) -> Vec<u32> {
+        std::mem::take(&mut self.state.broken_faces)
     }
 
     /// Excludes the contact between bodies a and b (e.g. bonded elements) until
