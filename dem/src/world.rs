@@ -1085,6 +1085,69 @@ impl World {
         Ok(range)
     }
 
+    /// The mesh `mesh_world`, given in world coordinates at body i's *current* pose, in
+    /// body i's frame (origin at its centre of mass, its principal axes): what
+    /// [`World::break_rock`] takes. Call it when the rigid rock is added.
+    pub fn to_body_frame(&self, i: usize, mesh_world: &TetMesh) -> TetMesh {
+        let b = &self.state.bodies;
+        let (x, q) = (b.position[i], b.rotation[i].conjugate());
+        TetMesh {
+            nodes: mesh_world
+                .nodes
+                .iter()
+                .map(|p| (q * (DVec3::new(p[0], p[1], p[2]) - x)).to_array())
+                .collect(),
+            tets: mesh_world.tets.clone(),
+        }
+    }
+
+    /// The breakable trigger: replaces rigid body i by the bonded elements of
+    /// `mesh_body` (its element mesh in the body's frame, see [`World::to_body_frame`]),
+    /// placed at the body's pose and given its velocity field `v + ω × (x_e − x)`, `ω`.
+    /// Body i is deactivated (it keeps its index, like a body that left the domain).
+    /// Linear and angular momentum are conserved to the difference between the rigid
+    /// body's mass properties and the sum of the elements' (round-off when the mesh fills
+    /// the body's shape exactly).
+    ///
+    /// # Errors
+    /// An inactive or unknown body, and the errors of [`World::add_bonded_rock`].
+    pub fn break_rock(
+        &mut self,
+        i: usize,
+        mesh_body: &TetMesh,
+        dilation_radius_m: f64,
+        density_kg_m3: f64,
+        law: &SpringLaw,
+    ) -> Result<std::ops::Range<usize>, DemError> {
+        let b = &mut self.state.bodies;
+        if i >= b.len() || !b.active[i] {
+            return Err(DemError::InvalidBody {
+                body: i,
+                reason: "only an active rigid body can be broken into elements".into(),
+            });
+        }
+        let (x, q, v, w) = (b.position[i], b.rotation[i], b.velocity[i], self.omega[i]);
+        let world = TetMesh {
+            nodes: mesh_body
+                .nodes
+                .iter()
+                .map(|p| (x + q * DVec3::new(p[0], p[1], p[2])).to_array())
+                .collect(),
+            tets: mesh_body.tets.clone(),
+        };
+        b.active[i] = false;
+        b.velocity[i] = DVec3::ZERO;
+        b.angular_momentum_body[i] = DVec3::ZERO;
+        b.force[i] = DVec3::ZERO;
+        b.torque[i] = DVec3::ZERO;
+        self.state.rebuild_pending = true;
+        // The velocity field about the body's centre; add_bonded_rock uses the elements'
+        // centre, which is the same point for a mesh that fills the body.
+        let rock = BreakableRock::from_mesh(&world, density_kg_m3)?;
+        let v_c = v + w.cross(rock.centre_of_mass_mesh_m - x);
+        self.add_bonded_rock(&world, dilation_radius_m, density_kg_m3, law, v_c, w)
+    }
+
     /// The face bonds (`None` before the first bonded rock).
     pub fn bonds(&self) -> Option<&BondSet> {
         self.state.bonds.as_ref()

@@ -2,6 +2,7 @@
 //! between its elements, a broken bond releases G_Ic·A_F and hands the pair over to
 //! contact, bonds limit the stable step, and checkpoints carry the bond state.
 
+mod common;
 #[path = "../../fracture/tests/common/mod.rs"]
 mod kuhn;
 
@@ -224,4 +225,38 @@ fn checkpoint_carries_bonds() {
     }
     assert!(w.state() == restored.state());
     assert!(w.bonds().unwrap().totals().broken_faces > 0);
+}
+
+/// The breakable trigger in the engine: a rigid 3 × 2 × 1 cm box moving and spinning is
+/// replaced by its 3×2×1-cell Kuhn element mesh (36 elements); total linear and angular momentum (about the
+/// origin, element spins included) agree to 1e-12 relative — the rigid body's polyhedron
+/// integrals and the sum of the tetrahedra are the same solid — and the rigid body is
+/// inactive afterwards.
+#[test]
+fn break_rock_conserves_momentum() {
+    let mesh = kuhn::kuhn_box([3, 2, 1], 0.01, [0.1, 0.2, 0.3]);
+    let mut body = common::box_body(
+        DVec3::new(0.015, 0.01, 0.005),
+        DVec3::new(0.115, 0.21, 0.305),
+        RHO,
+        R_D,
+    );
+    body.velocity_m_s = DVec3::new(2.0, -1.0, 0.5);
+    body.angular_velocity_rad_s = DVec3::new(30.0, 5.0, -12.0);
+    let mut cfg = config(1e-7);
+    cfg.allow_unstable_time_step = true;
+    let mut w = World::new(cfg, vec![], vec![body]).unwrap();
+    let mesh_body = w.to_body_frame(0, &mesh);
+    let pool = pool();
+    for _ in 0..50 {
+        w.step(&pool).unwrap();
+    }
+    let (p0, l0) = total_momentum(&w);
+    let range = w.break_rock(0, &mesh_body, R_D, RHO, &law(1e-5)).unwrap();
+    assert_eq!(range, 1..37);
+    assert!(!w.bodies().active[0]);
+    let (p1, l1) = total_momentum(&w);
+    assert!((p1 - p0).length() < 1e-12 * p0.length(), "{p0} → {p1}");
+    assert!((l1 - l0).length() < 1e-12 * l0.length(), "{l0} → {l1}");
+    assert!(w.break_rock(0, &mesh_body, R_D, RHO, &law(1e-5)).is_err());
 }
