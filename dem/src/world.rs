@@ -196,6 +196,8 @@ pub struct WorldState {
     pub bonds: Option<BondSet>,
     /// Faces broken since the last [`World::take_broken_faces`], ascending within a step.
     pub broken_faces: Vec<u32>,
+    /// Elastic energy stored in the bonds at the last force evaluation (J).
+    pub bond_energy_j: f64,
 }
 
 /// A DEM world: settings, walls and state.
@@ -884,6 +886,7 @@ impl World {
                 Some(pool) => pool.install(run),
                 None => run(),
             }?;
+            st.bond_energy_j = report.elastic_energy_j;
             if !report.broken_faces.is_empty() {
                 st.rebuild_pending = true;
                 st.broken_faces.extend_from_slice(&report.broken_faces);
