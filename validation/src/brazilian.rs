@@ -79,9 +79,9 @@ impl Default for BrazilianConfig {
             density_kg_m3: 2700.0,
             rock_young_modulus_pa: 76e9,
             bond: BondMaterial::paper_table1(),
-            platen_speed_m_s: 0.1,
+            platen_speed_m_s: 0.5,
             platen_gap_m: 1e-5,
-            time_step_fraction: 0.5,
+            time_step_fraction: 0.8,
             time_step_s: None,
             sample_every_steps: 20,
             stop_fraction: 0.3,
@@ -117,10 +117,18 @@ impl BrazilianConfig {
             }
         }
         if !(self.platen_gap_m.is_finite() && self.platen_gap_m >= 0.0) {
-            return Err(invalid("platen_gap_m", self.platen_gap_m, "a finite value >= 0"));
+            return Err(invalid(
+                "platen_gap_m",
+                self.platen_gap_m,
+                "a finite value >= 0",
+            ));
         }
         if !(self.time_step_fraction > 0.0 && self.time_step_fraction <= 2.0) {
-            return Err(invalid("time_step_fraction", self.time_step_fraction, "a value in (0, 2]"));
+            return Err(invalid(
+                "time_step_fraction",
+                self.time_step_fraction,
+                "a value in (0, 2]",
+            ));
         }
         if let Some(dt) = self.time_step_s
             && !(dt.is_finite() && dt > 0.0)
@@ -128,7 +136,11 @@ impl BrazilianConfig {
             return Err(invalid("time_step_s", dt, "a finite value > 0"));
         }
         if !(self.stop_fraction > 0.0 && self.stop_fraction < 1.0) {
-            return Err(invalid("stop_fraction", self.stop_fraction, "a value in (0, 1)"));
+            return Err(invalid(
+                "stop_fraction",
+                self.stop_fraction,
+                "a value in (0, 1)",
+            ));
         }
         for (key, v) in [
             ("rings", self.rings),
@@ -141,7 +153,12 @@ impl BrazilianConfig {
             }
         }
         self.bond.validate()?;
-        let mesh = disc_mesh(0.5 * self.diameter_m, self.thickness_m, self.rings, self.layers);
+        let mesh = disc_mesh(
+            0.5 * self.diameter_m,
+            self.thickness_m,
+            self.rings,
+            self.layers,
+        );
         let r_min = (0..mesh.tets.len())
             .map(|t| tet_incentre(&mesh.tet_points(t)).1)
             .fold(f64::INFINITY, f64::min);
@@ -209,7 +226,12 @@ impl BrazilianResult {
 
 fn platen(y: f64, half: f64, speed: f64, name: &str) -> Result<Wall> {
     let v = |x: f64, z: f64| DVec3::new(x, y, z);
-    let vertices = vec![v(-half, -half), v(half, -half), v(half, half), v(-half, half)];
+    let vertices = vec![
+        v(-half, -half),
+        v(half, -half),
+        v(half, half),
+        v(-half, half),
+    ];
     // Normals face the disc: +y for the lower platen, −y for the upper.
     let triangles = if y < 0.0 {
         vec![[0, 2, 1], [0, 3, 2]]
@@ -237,15 +259,27 @@ pub fn run_brazilian(
     let radius = 0.5 * cfg.diameter_m;
     let mesh = disc_mesh(radius, cfg.thickness_m, cfg.rings, cfg.layers);
     let law = cfg.bond.spring_law(cfg.dilation_radius_m)?;
-    // The disc's extreme nodes in y lie on the circle when 6·rings/4 is an integer, else
-    // on the nearest ring node.
-    let y_max = mesh.nodes.iter().map(|p| p[1]).fold(0.0, f64::max);
-    let y_min = mesh.nodes.iter().map(|p| p[1]).fold(0.0, f64::min);
+    // The dilated elements are rounded at their corners (core ⊕ sphere): the disc's
+    // extent in y is that of the cores plus r_d, a little inside the mesh nodes.
+    let cores = krossa_geometry::dilate(&mesh, cfg.dilation_radius_m)?;
+    let core_y = cores.iter().flat_map(|c| c.core.iter().map(|p| p[1]));
+    let y_max = core_y.clone().fold(f64::NEG_INFINITY, f64::max) + cfg.dilation_radius_m;
+    let y_min = core_y.fold(f64::INFINITY, f64::min) - cfg.dilation_radius_m;
     let half = cfg.diameter_m.max(cfg.thickness_m);
     let walls = || -> Result<Vec<Wall>> {
         Ok(vec![
-            platen(y_max + cfg.platen_gap_m, half, cfg.platen_speed_m_s, "upper_platen")?,
-            platen(y_min - cfg.platen_gap_m, half, cfg.platen_speed_m_s, "lower_platen")?,
+            platen(
+                y_max + cfg.platen_gap_m,
+                half,
+                cfg.platen_speed_m_s,
+                "upper_platen",
+            )?,
+            platen(
+                y_min - cfg.platen_gap_m,
+                half,
+                cfg.platen_speed_m_s,
+                "lower_platen",
+            )?,
         ])
     };
     let dem = |dt: f64| DemConfig {
@@ -255,7 +289,7 @@ pub fn run_brazilian(
             young_modulus_pa: cfg.rock_young_modulus_pa,
             poisson_ratio: 0.25,
         },
-        characteristic_speed_m_s: cfg.platen_speed_m_s.max(1.0),
+        characteristic_speed_m_s: cfg.platen_speed_m_s,
         allow_unstable_time_step: cfg.time_step_s.is_some() || cfg.time_step_fraction > 1.0,
         ..DemConfig::default()
     };
@@ -296,7 +330,8 @@ pub fn run_brazilian(
             [upper, lower] => 0.5 * (upper.force_n.y - lower.force_n.y),
             _ => 0.0,
         };
-        let approach = (2.0 * cfg.platen_speed_m_s * world.time_s() - 2.0 * cfg.platen_gap_m).max(0.0);
+        let approach =
+            (2.0 * cfg.platen_speed_m_s * world.time_s() - 2.0 * cfg.platen_gap_m).max(0.0);
         curve.push((approach, force));
         on_sample(&world, curve.len() - 1);
         if force > peak {
@@ -311,7 +346,7 @@ pub fn run_brazilian(
         }
     }
     let wall_time_s = started.elapsed().as_secs_f64();
-    if !(peak > 0.0) {
+    if peak <= 0.0 {
         return Err(ValidationError::NoResult(format!(
             "the platens never loaded the disc within max_approach_m = {} m",
             cfg.max_approach_m
@@ -333,7 +368,10 @@ pub fn run_brazilian(
         broken_bonds: totals.broken_faces,
         snap_back_springs: totals.snap_backs,
         damage_broken_springs: totals.damage_breaks,
-        large_fragments: fragments.iter().filter(|f| f.mass_kg >= 0.05 * total_mass).count(),
+        large_fragments: fragments
+            .iter()
+            .filter(|f| f.mass_kg >= 0.05 * total_mass)
+            .count(),
         fragments: fragments.len(),
         kinetic_to_elastic_at_peak: ratio,
         elements: mesh.tets.len(),

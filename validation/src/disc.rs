@@ -108,7 +108,8 @@ mod tests {
             let adj = face_adjacency(&m).unwrap();
             assert_eq!(adj.boundary_euler_characteristic(), 2);
             let n = 6 * rings;
-            let polygon = 0.5 * n as f64 * 0.025f64.powi(2) * (std::f64::consts::TAU / n as f64).sin();
+            let polygon =
+                0.5 * n as f64 * 0.025f64.powi(2) * (std::f64::consts::TAU / n as f64).sin();
             assert!((m.volume() - polygon * 0.025).abs() < 1e-12 * polygon * 0.025);
             let r_min = (0..m.tets.len())
                 .map(|t| tet_incentre(&m.tet_points(t)).1)

@@ -19,6 +19,9 @@ pub enum ValidationError {
     /// The DEM engine refused or failed.
     #[error(transparent)]
     Dem(#[from] krossa_dem::DemError),
+    /// The disc mesh cannot be dilated.
+    #[error(transparent)]
+    Geometry(#[from] krossa_geometry::GeometryError),
     /// The contact layer refused a wall.
     #[error(transparent)]
     Contact(#[from] krossa_contact::ContactError),

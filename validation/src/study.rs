@@ -90,11 +90,17 @@ pub fn calibrate_normal_strength(
     target_pa: f64,
     max_iterations: usize,
 ) -> Result<Vec<CalibrationStep>> {
-    calibrate_secant(target_pa, cfg.bond.normal_strength_pa, 0.01, max_iterations, |x| {
-        let mut c = cfg.clone();
-        c.bond.normal_strength_pa = x;
-        Ok(run_brazilian(&c, |_, _| {})?.tensile_strength_pa)
-    })
+    calibrate_secant(
+        target_pa,
+        cfg.bond.normal_strength_pa,
+        0.01,
+        max_iterations,
+        |x| {
+            let mut c = cfg.clone();
+            c.bond.normal_strength_pa = x;
+            Ok(run_brazilian(&c, |_, _| {})?.tensile_strength_pa)
+        },
+    )
 }
 
 /// One row of a convergence table.
@@ -131,7 +137,10 @@ pub enum Refinement {
 
 /// Runs the Brazilian test at each refinement level (coarsest first) and tabulates the
 /// peak force against the finest run.
-pub fn run_convergence(cfg: &BrazilianConfig, refinement: Refinement) -> Result<Vec<ConvergenceRow>> {
+pub fn run_convergence(
+    cfg: &BrazilianConfig,
+    refinement: Refinement,
+) -> Result<Vec<ConvergenceRow>> {
     let mut runs = Vec::new();
     match refinement {
         Refinement::TimeStep => {
@@ -139,9 +148,10 @@ pub fn run_convergence(cfg: &BrazilianConfig, refinement: Refinement) -> Result<
                 max_approach_m: f64::MIN_POSITIVE,
                 ..cfg.clone()
             };
-            let reference = cfg
-                .time_step_s
-                .map_or_else(|| run_brazilian(&probe, |_, _| {}).map(|r| r.time_step_s), Ok)?;
+            let reference = cfg.time_step_s.map_or_else(
+                || run_brazilian(&probe, |_, _| {}).map(|r| r.time_step_s),
+                Ok,
+            )?;
             for factor in [4.0, 2.0, 1.0, 0.5] {
                 let c = BrazilianConfig {
                     time_step_s: Some(factor * reference),
@@ -188,6 +198,9 @@ mod tests {
     #[test]
     fn convergence_rows_against_finest() {
         let rows = convergence_rows(&[(4.0, 110.0), (2.0, 104.0), (1.0, 100.0)]);
-        assert_eq!(rows.iter().map(|r| r.relative_error).collect::<Vec<_>>(), vec![0.1, 0.04, 0.0]);
+        assert_eq!(
+            rows.iter().map(|r| r.relative_error).collect::<Vec<_>>(),
+            vec![0.1, 0.04, 0.0]
+        );
     }
 }

@@ -1,19 +1,104 @@
-//! Brazilian disc runs.
+//! Brazilian disc runs on a small disc (fast enough for the test suite), and bad input.
 
-use krossa_validation::{BrazilianConfig, run_brazilian};
+use krossa_validation::{BrazilianConfig, ValidationError, run_brazilian};
 
+/// A 72-element disc (rings 2, layers 1) with a weak bond (σ̄ = 1 MPa, C = 5 MPa) so the
+/// peak comes early, platens at 1 m/s: the force rises, peaks and falls below 30% of the
+/// peak (the run stops there, before `max_approach_m`); bonds have broken and the disc
+/// is in at least two pieces; σ_t = 2F/(πDt) exactly as reported; the run is
+/// quasi-static at the peak (kinetic / elastic energy < 0.1).
 #[test]
-fn coarse_disc() {
-    let cfg = BrazilianConfig { rings: 4, layers: 2, ..Default::default() };
+fn small_disc_splits_past_its_peak() {
+    let mut cfg = BrazilianConfig {
+        rings: 2,
+        layers: 1,
+        platen_speed_m_s: 1.0,
+        max_approach_m: 5e-3,
+        ..Default::default()
+    };
+    cfg.bond.normal_strength_pa = 1.0e6;
+    cfg.bond.cohesion_pa = 5.0e6;
     let r = run_brazilian(&cfg, |_, _| {}).unwrap();
-    eprintln!("{:#?}", BrazilianResultSummary(&r));
+    assert_eq!(r.elements, 72);
+    let (last_d, last_f) = *r.curve.last().unwrap();
+    assert!(
+        last_f < 0.3 * r.peak_force_n && last_d < cfg.max_approach_m,
+        "{:?}",
+        r.curve.last()
+    );
+    assert!(r.peak_displacement_m > 0.0 && r.peak_displacement_m < last_d);
+    assert!(
+        r.broken_bonds > 0 && r.fragments >= 2,
+        "{} broken, {} fragments",
+        r.broken_bonds,
+        r.fragments
+    );
+    let sigma = 2.0 * r.peak_force_n / (std::f64::consts::PI * 0.05 * 0.025);
+    assert!((r.tensile_strength_pa - sigma).abs() < 1e-9 * sigma);
+    assert!(
+        r.kinetic_to_elastic_at_peak < 0.1,
+        "{}",
+        r.kinetic_to_elastic_at_peak
+    );
+    // The curve starts at zero force and rises before the peak.
+    assert_eq!(r.curve[0].1, 0.0);
+    let peak_at = r.curve.iter().position(|c| c.1 == r.peak_force_n).unwrap();
+    assert!(r.curve[peak_at / 2].1 < r.peak_force_n);
 }
 
-struct BrazilianResultSummary<'a>(&'a krossa_validation::BrazilianResult);
-impl std::fmt::Debug for BrazilianResultSummary<'_> {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let r = self.0;
-        write!(f, "F {} N at {} m, σ_t {} Pa, broken {}, snap {}, dmg {}, frags {} large {}, KE/E {}, el {}, dt {:e} (stable {:e}), steps {}, {} s, {:.3e} el-steps/s, samples {}",
-            r.peak_force_n, r.peak_displacement_m, r.tensile_strength_pa, r.broken_bonds, r.snap_back_springs, r.damage_broken_springs, r.fragments, r.large_fragments, r.kinetic_to_elastic_at_peak, r.elements, r.time_step_s, r.stable_time_step_s, r.steps, r.wall_time_s, r.element_steps_per_s(), r.curve.len())
-    }
+/// Bad input names its key: a disc too thin for its elements (`thickness_m`), a negative
+/// bond strength (`normal_strength_pa`), D_break out of (0, 1], a zero platen speed.
+#[test]
+fn bad_input_names_the_key() {
+    let thin = BrazilianConfig {
+        thickness_m: 0.002,
+        ..Default::default()
+    };
+    let err = thin.validate().unwrap_err();
+    assert!(
+        matches!(
+            err,
+            ValidationError::InvalidParameter {
+                key: "thickness_m",
+                ..
+            }
+        ),
+        "{err}"
+    );
+    assert!(err.to_string().contains("too thin"), "{err}");
+    let mut weak = BrazilianConfig::default();
+    weak.bond.normal_strength_pa = -6e6;
+    assert!(
+        weak.validate()
+            .unwrap_err()
+            .to_string()
+            .contains("normal_strength_pa")
+    );
+    let mut brittle = BrazilianConfig::default();
+    brittle.bond.d_break = 1.2;
+    assert!(
+        brittle
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("d_break")
+    );
+    let still = BrazilianConfig {
+        platen_speed_m_s: 0.0,
+        ..Default::default()
+    };
+    assert!(
+        still
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("platen_speed_m_s")
+    );
+    let parsed: BrazilianConfig =
+        toml::from_str("diameter_m = 0.04\n[bond]\nnormal_strength_pa = 5e6").unwrap();
+    assert_eq!(
+        (parsed.diameter_m, parsed.bond.normal_strength_pa),
+        (0.04, 5e6)
+    );
+    assert!(toml::from_str::<BrazilianConfig>("diameter = 0.04").is_err());
 }
