@@ -36,12 +36,18 @@
 //!
 //! ## Use from a DEM step
 //!
+//! `krossa-dem` wires this crate in: `World::add_bonded_rock` (a mesh becomes bonded
+//! elements), `World::break_rock` (the breakable trigger for a rigid body), bond forces in
+//! every force evaluation, bonded pairs filtered out of the contact candidates
+//! ([`BondSet::is_bonded`]), broken faces re-admitted to contact, bond stiffness in the
+//! stable step. By hand:
+//!
 //! ```text
 //! let law = material.spring_law(r_d)?;                 // validates, K_n = E_b / 2 r_d
 //! let rock = BreakableRock::from_mesh(&mesh, rho)?;      // elements + rigid rock
 //! let frames = rock.element_frames_mesh();
 //! let mut bonds = BondSet::build(law, &[BondedRock { mesh: &mesh, first_element, frames: &frames }])?;
-//! // each step, after positions/velocities are known:
+//! // each force evaluation, after positions/velocities are known:
 //! let report = bonds.accumulate(&BodyStates { .. }, &mut forces, &mut torques)?;
 //! fragments.on_faces_broken(&bonds, &report.broken_faces);
 //! // contact filter: skip pairs with bonds.is_bonded(a, b)

@@ -9,8 +9,9 @@
 //! possible contact) and the load F = mean of the two platens' y forces averaged over the
 //! interval. Peak force F; tensile strength `σ_t = 2F / (π D t)` (the elastic solution for
 //! a line load across a disc); at the peak sample, the ratio of kinetic energy to the
-//! elastic energy in the bonds (quasi-static when ≪ 1). The run stops when the force has
-//! fallen below `stop_fraction` of the peak after the peak, or at `max_approach_m`.
+//! elastic energy in the bonds (quasi-static when ≪ 1). The run stops when bonds have
+//! broken and the force has fallen below `stop_fraction` of the peak after the peak, or at
+//! `max_approach_m`.
 //!
 //! **Time step.** `time_step_fraction` × the world's stable estimate (contact and bond
 //! stiffness), unless `time_step_s` is given.
@@ -79,13 +80,13 @@ impl Default for BrazilianConfig {
             density_kg_m3: 2700.0,
             rock_young_modulus_pa: 76e9,
             bond: BondMaterial::paper_table1(),
-            platen_speed_m_s: 0.5,
+            platen_speed_m_s: 2.0,
             platen_gap_m: 1e-5,
             time_step_fraction: 0.8,
             time_step_s: None,
             sample_every_steps: 20,
             stop_fraction: 0.3,
-            max_approach_m: 2e-3,
+            max_approach_m: 8e-3,
             threads: 2,
         }
     }
@@ -249,13 +250,8 @@ fn platen(y: f64, half: f64, speed: f64, name: &str) -> Result<Wall> {
     })
 }
 
-/// Runs one Brazilian test. `on_sample(world, sample_index)` is called at every curve
-/// sample (e.g. to write VTK frames).
-pub fn run_brazilian(
-    cfg: &BrazilianConfig,
-    mut on_sample: impl FnMut(&World, usize),
-) -> Result<BrazilianResult> {
-    cfg.validate()?;
+/// The disc world at time step `dt` (validated configuration).
+fn build_world(cfg: &BrazilianConfig, dt: f64) -> Result<World> {
     let radius = 0.5 * cfg.diameter_m;
     let mesh = disc_mesh(radius, cfg.thickness_m, cfg.rings, cfg.layers);
     let law = cfg.bond.spring_law(cfg.dilation_radius_m)?;
@@ -293,24 +289,37 @@ pub fn run_brazilian(
         allow_unstable_time_step: cfg.time_step_s.is_some() || cfg.time_step_fraction > 1.0,
         ..DemConfig::default()
     };
-    let build = |dt: f64| -> Result<World> {
-        let mut world = World::new(dem(dt), walls()?, vec![])?;
-        world.add_bonded_rock(
-            &mesh,
-            cfg.dilation_radius_m,
-            cfg.density_kg_m3,
-            &law,
-            DVec3::ZERO,
-            DVec3::ZERO,
-        )?;
-        Ok(world)
-    };
-    // Probe the stable step with a tiny one, then build the world that runs.
-    let stable = build(1e-12)?
+    let mut world = World::new(dem(dt), walls()?, vec![])?;
+    world.add_bonded_rock(
+        &mesh,
+        cfg.dilation_radius_m,
+        cfg.density_kg_m3,
+        &law,
+        DVec3::ZERO,
+        DVec3::ZERO,
+    )?;
+    Ok(world)
+}
+
+/// The stable time-step estimate of the configured disc world (contact and bond
+/// stiffness), s.
+pub fn brazilian_stable_time_step_s(cfg: &BrazilianConfig) -> Result<f64> {
+    cfg.validate()?;
+    build_world(cfg, 1e-12)?
         .stable_time_step()
-        .ok_or_else(|| ValidationError::NoResult("no bodies: no stable time step".into()))?;
+        .ok_or_else(|| ValidationError::NoResult("no bodies: no stable time step".into()))
+}
+
+/// Runs one Brazilian test. `on_sample(world, sample_index)` is called at every curve
+/// sample (e.g. to write VTK frames).
+pub fn run_brazilian(
+    cfg: &BrazilianConfig,
+    mut on_sample: impl FnMut(&World, usize),
+) -> Result<BrazilianResult> {
+    let stable = brazilian_stable_time_step_s(cfg)?;
     let dt = cfg.time_step_s.unwrap_or(cfg.time_step_fraction * stable);
-    let mut world = build(dt)?;
+    let mut world = build_world(cfg, dt)?;
+    let elements = world.bodies().len();
     let masses = world.bodies().mass_kg.clone();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(cfg.threads)
@@ -340,7 +349,11 @@ pub fn run_brazilian(
             let elastic = world.state().bond_energy_j;
             ratio = world.kinetic_energy() / elastic.max(f64::MIN_POSITIVE);
         }
-        let past_peak = peak > 0.0 && force < cfg.stop_fraction * peak && approach > peak_disp;
+        // Past the peak means failure: the force has dropped *and* bonds have broken (the
+        // transient of the first platen contact can drop the force without any).
+        let broken = world.bonds().is_some_and(|b| b.totals().broken_faces > 0);
+        let past_peak =
+            broken && peak > 0.0 && force < cfg.stop_fraction * peak && approach > peak_disp;
         if past_peak || approach >= cfg.max_approach_m {
             break;
         }
@@ -374,7 +387,7 @@ pub fn run_brazilian(
             .count(),
         fragments: fragments.len(),
         kinetic_to_elastic_at_peak: ratio,
-        elements: mesh.tets.len(),
+        elements,
         time_step_s: dt,
         stable_time_step_s: stable,
         steps,

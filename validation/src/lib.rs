@@ -12,7 +12,9 @@ mod disc;
 mod error;
 mod study;
 
-pub use brazilian::{BrazilianConfig, BrazilianResult, run_brazilian};
+pub use brazilian::{
+    BrazilianConfig, BrazilianResult, brazilian_stable_time_step_s, run_brazilian,
+};
 pub use disc::disc_mesh;
 pub use error::{Result, ValidationError};
 pub use study::{

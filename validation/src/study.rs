@@ -12,7 +12,7 @@
 
 use serde::Serialize;
 
-use crate::brazilian::{BrazilianConfig, run_brazilian};
+use crate::brazilian::{BrazilianConfig, brazilian_stable_time_step_s, run_brazilian};
 use crate::error::{Result, ValidationError};
 
 /// One calibration iteration.
@@ -129,7 +129,8 @@ pub fn convergence_rows(runs: &[(f64, f64)]) -> Vec<ConvergenceRow> {
 /// Which refinement a convergence study varies.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Refinement {
-    /// dt ∈ {4, 2, 1, 0.5} × the reference step (the configured one).
+    /// dt ∈ {4, 2, 1, 0.5} × the reference step: the configured `time_step_s`, else a
+    /// quarter of the stable estimate (levels 1, ½, ¼, ⅛ × dt_c).
     TimeStep,
     /// Three meshes: (rings, layers) = (4, 2), (5, 2), (7, 3).
     Mesh,
@@ -144,14 +145,12 @@ pub fn run_convergence(
     let mut runs = Vec::new();
     match refinement {
         Refinement::TimeStep => {
-            let probe = BrazilianConfig {
-                max_approach_m: f64::MIN_POSITIVE,
-                ..cfg.clone()
+            // The reference is a quarter of the stable estimate (unless a step is given),
+            // so that the coarsest level, 4 × the reference, is the stable step itself.
+            let reference = match cfg.time_step_s {
+                Some(dt) => dt,
+                None => 0.25 * brazilian_stable_time_step_s(cfg)?,
             };
-            let reference = cfg.time_step_s.map_or_else(
-                || run_brazilian(&probe, |_, _| {}).map(|r| r.time_step_s),
-                Ok,
-            )?;
             for factor in [4.0, 2.0, 1.0, 0.5] {
                 let c = BrazilianConfig {
                     time_step_s: Some(factor * reference),
