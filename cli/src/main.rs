@@ -25,6 +25,8 @@ enum Command {
     Example(commands::example::ExampleArgs),
     /// Rock scan or generated rock → convex hull → bonded tetrahedral elements (MSH, VTU, quality).
     Mesh(commands::mesh::MeshArgs),
+    /// Brazilian disc test: tensile strength, calibration to a target, time-step and mesh convergence.
+    Brazilian(commands::brazilian::BrazilianArgs),
     /// Run a DEM scenario (TOML): frames, wall-force series, checkpoints.
     Run(commands::run::RunArgs),
     /// DEM throughput benchmark: element-steps/s for loose-element and rigid-hull beds.
@@ -40,6 +42,7 @@ fn main() -> std::process::ExitCode {
         Command::Spectrum(a) => commands::spectrum::run(a),
         Command::Example(a) => commands::example::run(a),
         Command::Mesh(a) => commands::mesh::run(a),
+        Command::Brazilian(a) => commands::brazilian::run(a),
         Command::Run(a) => commands::run::run(a),
         Command::Bench(a) => commands::bench::run(a),
     };
