@@ -50,7 +50,8 @@ pub use body::BodyInit;
 pub use integrate::{angular_velocity, free_rotation, kick, rotational_energy};
 pub use output::{WallSeries, bodies_vtu, pvd_collection, wall_vtu, write_atomic};
 pub use scenario::{
-    FeedSpec, OutputSpec, Scenario, ShapeKind, WallSpec, build_world, feed_bodies, rock_body,
+    FeedSpec, OutputSpec, Scenario, ShapeKind, WallSpec, build_world, feed_bodies,
+    generated_rock_body, rock_body,
 };
 pub use wall::{Wall, WallMotion, WallPlacement};
 pub use world::{Bodies, DemConfig, Events, PhaseTimes, WallLoad, World, WorldState};

@@ -150,6 +150,11 @@ pub enum ShapeKind {
     Octahedron,
     /// An icosahedron (20 faces).
     Icosahedron,
+    /// A crushed-aggregate rock from `krossa_geometry::generate_rock` (default
+    /// `RockShape`: L : I : S ≈ 1.35 : 1 : 0.8, one seed per rock drawn from the
+    /// scenario seed), scaled so that its circumscribed diameter about the centroid is
+    /// `size_m`; it is not stretched.
+    Generated,
 }
 
 /// Rocks inserted on a lattice inside a region, randomly stretched and rotated.
@@ -351,6 +356,7 @@ fn template(kind: ShapeKind) -> (Vec<DVec3>, Vec<[u32; 3]>) {
         tris
     };
     match kind {
+        ShapeKind::Generated => (Vec::new(), Vec::new()),
         ShapeKind::Tetrahedron => {
             let s = 1.0 / 3f64.sqrt();
             let v = vec![
@@ -432,6 +438,11 @@ pub fn rock_body(
     dilation_radius_m: f64,
     density_kg_m3: f64,
 ) -> Result<BodyInit, DemError> {
+    if kind == ShapeKind::Generated {
+        return Err(DemError::Scenario(
+            "a generated rock needs its own seed: use generated_rock_body".into(),
+        ));
+    }
     let (v, t) = template(kind);
     let scale = 0.5 * size_m / stretch.max_element();
     let v: Vec<DVec3> = v
@@ -444,6 +455,44 @@ pub fn rock_body(
         }
         _ => BodyInit::convex_polyhedron(v, &t, dilation_radius_m, density_kg_m3),
     }
+}
+
+/// One rock from the geometry crate's crushed-aggregate generator (seed `seed`), turned
+/// by `rotation`, scaled so that twice its largest vertex distance from the centroid is
+/// `size_m`, centred at `center_m`.
+///
+/// # Errors
+/// Geometry errors (generation, mass properties).
+pub fn generated_rock_body(
+    size_m: f64,
+    seed: u64,
+    rotation: DQuat,
+    center_m: DVec3,
+    dilation_radius_m: f64,
+    density_kg_m3: f64,
+) -> Result<BodyInit, DemError> {
+    let rock = krossa_geometry::generate_rock(&krossa_geometry::RockShape::default(), seed)?;
+    let pts: Vec<DVec3> = rock
+        .vertices
+        .iter()
+        .map(|p| DVec3::from_array(*p))
+        .collect();
+    let centroid = pts.iter().copied().sum::<DVec3>() / pts.len().max(1) as f64;
+    let radius = pts
+        .iter()
+        .map(|p| (*p - centroid).length())
+        .fold(0.0_f64, f64::max);
+    if !(radius.is_finite() && radius > 0.0) {
+        return Err(DemError::Scenario(format!(
+            "generated rock (seed {seed}) is degenerate"
+        )));
+    }
+    let scale = 0.5 * size_m / radius;
+    let v = pts
+        .iter()
+        .map(|p| center_m + rotation * ((*p - centroid) * scale))
+        .collect();
+    BodyInit::convex_polyhedron(v, &rock.faces, dilation_radius_m, density_kg_m3)
 }
 
 fn random_rotation(rng: &mut ChaCha8Rng) -> DQuat {
@@ -500,15 +549,20 @@ pub fn feed_bodies(
             rng.random_range(1.0..=feed.stretch_max),
         );
         let q = random_rotation(rng);
-        let mut b = rock_body(
-            feed.shape,
-            feed.size_m,
-            stretch,
-            q,
-            c,
-            dilation_radius_m,
-            density_kg_m3,
-        )?;
+        let mut b = if feed.shape == ShapeKind::Generated {
+            let seed: u64 = rng.random();
+            generated_rock_body(feed.size_m, seed, q, c, dilation_radius_m, density_kg_m3)?
+        } else {
+            rock_body(
+                feed.shape,
+                feed.size_m,
+                stretch,
+                q,
+                c,
+                dilation_radius_m,
+                density_kg_m3,
+            )?
+        };
         b.velocity_m_s = feed.velocity_m_s;
         out.push(b);
     }

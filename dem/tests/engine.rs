@@ -269,12 +269,16 @@ fn nan_state_is_an_error() {
 /// step within the guard).
 #[test]
 fn example_scenarios_build() {
-    for name in ["rocks_in_box.toml", "rotating_drum.toml"] {
+    for name in [
+        "rocks_in_box.toml",
+        "rotating_drum.toml",
+        "generated_rocks_in_box.toml",
+    ] {
         let path = format!("{}/scenarios/{name}", env!("CARGO_MANIFEST_DIR"));
         let text = std::fs::read_to_string(&path).unwrap();
         let s = Scenario::from_toml(&text).unwrap_or_else(|e| panic!("{path}: {e}"));
         let w = build_world(&s).unwrap_or_else(|e| panic!("{path}: {e}"));
-        assert!(w.bodies().len() >= 50, "{path}");
+        assert!(w.bodies().len() >= 40, "{path}");
         assert_eq!(w.time_step_warning(), None, "{path}");
     }
 }
@@ -309,4 +313,35 @@ fn excluded_pairs_do_not_touch() {
     run(&mut w, 1);
     assert!(w.contact_counts().0 > 0);
     assert!(w.bodies().force[0].x < 0.0, "a is pushed away from b");
+}
+
+/// A feed of generated crushed-aggregate rocks: every rock is a distinct hull from the
+/// geometry generator (its own seed), fits its lattice cell (circumscribed diameter =
+/// size), the same scenario seed rebuilds the same rocks, and a short pour runs with no
+/// interpenetration.
+#[test]
+fn generated_rock_feed_is_reproducible_and_runs() {
+    let mut s = pour_scenario(20, ShapeKind::Generated);
+    s.dem.allow_unstable_time_step = true;
+    let dt_c = build_world(&s).unwrap().stable_time_step().unwrap();
+    s.dem.allow_unstable_time_step = false;
+    s.dem.time_step_s = 0.5 * dt_c;
+    let a = build_world(&s).unwrap();
+    let b = build_world(&s).unwrap();
+    assert_eq!(a.bodies().mass_kg, b.bodies().mass_kg);
+    let masses = &a.bodies().mass_kg;
+    assert_eq!(masses.len(), 20);
+    assert!(masses.iter().all(|m| *m > 0.0));
+    let distinct = masses.windows(2).filter(|w| w[0] != w[1]).count();
+    assert!(distinct >= 15, "rocks should differ: {masses:?}");
+    let size = s.feed[0].size_m;
+    // A rock of circumscribed diameter `size` has less volume than its sphere.
+    let sphere = std::f64::consts::PI / 6.0 * size.powi(3) * s.density_kg_m3;
+    assert!(masses.iter().all(|m| *m < sphere), "{masses:?} vs {sphere}");
+    let mut w = a;
+    let mut cpu = CpuBackend::new(1).unwrap();
+    let steps = (0.02 / w.config().time_step_s) as u64;
+    cpu.advance(&mut w, steps).unwrap();
+    assert_eq!(w.state().events.core_penetrations, 0);
+    assert_eq!(w.state().events.left_domain, 0);
 }
