@@ -300,17 +300,12 @@ pub fn write_shaft(
             time_s: &sc.time_s,
             frequency_hz: &sc.frequency_hz,
             values: &values,
-            coi_hz: coi_frequency(sc),
+            coi_hz: sc.coi_min_frequency_hz(),
             mark_hz: Some((opts.mark_hz, format!("eccentric {:.2} Hz", opts.mark_hz))),
             value_label: "|W| (MPa)".into(),
         },
     )?;
     Ok(())
-}
-
-/// Cone of influence as the lowest reliable frequency at each time.
-fn coi_frequency(sc: &loads::Scalogram) -> Vec<f64> {
-    sc.coi_min_frequency_hz()
 }
 
 /// How a stress signal's residue is closed.

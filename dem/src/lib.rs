@@ -48,7 +48,7 @@ mod world;
 pub use backend::{Backend, CpuBackend};
 pub use body::BodyInit;
 pub use integrate::{angular_velocity, free_rotation, kick, rotational_energy};
-pub use output::{WallSeries, bodies_vtu, pvd_collection, wall_vtu, write_atomic};
+pub use output::{WallSeries, bodies_vtu, pvd_collection, wall_vtu};
 pub use scenario::{
     FeedSpec, OutputSpec, Scenario, ShapeKind, WallSpec, build_world, feed_bodies,
     generated_rock_body, rock_body,
@@ -119,12 +119,4 @@ pub enum DemError {
     /// A scenario file is invalid.
     #[error("scenario: {0}")]
     Scenario(String),
-    /// An output file could not be written.
-    #[error("writing {path}: {source}")]
-    Io {
-        /// The file.
-        path: String,
-        /// The cause.
-        source: std::io::Error,
-    },
 }

@@ -3,11 +3,10 @@
 //! file writes.
 
 use std::fmt::Write as _;
-use std::path::Path;
 
 use glam::DVec3;
 
-use crate::{DemError, WallLoad, World};
+use crate::{WallLoad, World};
 
 fn vec_array(out: &mut String, name: &str, values: impl Iterator<Item = DVec3>) {
     let _ = writeln!(
@@ -60,19 +59,7 @@ pub fn bodies_vtu(world: &World) -> String {
         }
         face_offsets.push(faces.len() as i64);
     }
-    let mut s = String::new();
-    s.push_str(
-        r#"<?xml version="1.0"?>
-<VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" header_type="UInt64">
-<UnstructuredGrid>
-"#,
-    );
-    let _ = writeln!(
-        s,
-        r#"<Piece NumberOfPoints="{}" NumberOfCells="{}">"#,
-        points.len(),
-        ids.len()
-    );
+    let mut s = vtu_header(points.len(), ids.len());
     s.push_str("<Points>\n");
     vec_array(&mut s, "Points", points.iter().copied());
     s.push_str("</Points>\n<Cells>\n");
@@ -93,14 +80,9 @@ pub fn bodies_vtu(world: &World) -> String {
     s
 }
 
-/// Wall `w` at the current time as triangles, with cell data `force` (N, averaged over
-/// the frame interval, as given) and `pressure` (Pa: normal component / area).
-pub fn wall_vtu(world: &World, w: usize, triangle_force_n: &[DVec3]) -> String {
-    let posed = &world.posed_walls()[w];
-    let mesh = &world.walls()[w].mesh;
-    let tris = mesh.triangles();
-    let mut s = String::new();
-    s.push_str(
+/// The opening of an unstructured-grid VTU file up to its `<Piece>` tag.
+fn vtu_header(points: usize, cells: usize) -> String {
+    let mut s = String::from(
         r#"<?xml version="1.0"?>
 <VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" header_type="UInt64">
 <UnstructuredGrid>
@@ -108,10 +90,18 @@ pub fn wall_vtu(world: &World, w: usize, triangle_force_n: &[DVec3]) -> String {
     );
     let _ = writeln!(
         s,
-        r#"<Piece NumberOfPoints="{}" NumberOfCells="{}">"#,
-        posed.vertices.len(),
-        tris.len()
+        r#"<Piece NumberOfPoints="{points}" NumberOfCells="{cells}">"#
     );
+    s
+}
+
+/// Wall `w` at the current time as triangles, with cell data `force` (N, averaged over
+/// the frame interval, as given) and `pressure` (Pa: normal component / area).
+pub fn wall_vtu(world: &World, w: usize, triangle_force_n: &[DVec3]) -> String {
+    let posed = &world.posed_walls()[w];
+    let mesh = &world.walls()[w].mesh;
+    let tris = mesh.triangles();
+    let mut s = vtu_header(posed.vertices.len(), tris.len());
     s.push_str("<Points>\n");
     vec_array(&mut s, "Points", posed.vertices.iter().copied());
     s.push_str("</Points>\n<Cells>\n");
@@ -204,25 +194,4 @@ impl WallSeries {
         }
         s
     }
-}
-
-/// Writes `bytes` to `path` atomically: a temporary file beside it, flushed and synced,
-/// then renamed over the target.
-///
-/// # Errors
-/// [`DemError::Io`] naming the file.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), DemError> {
-    use std::io::Write;
-    let io = |source| DemError::Io {
-        path: path.display().to_string(),
-        source,
-    };
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = std::path::PathBuf::from(tmp);
-    let mut f = std::fs::File::create(&tmp).map_err(io)?;
-    f.write_all(bytes).map_err(io)?;
-    f.sync_all().map_err(io)?;
-    drop(f);
-    std::fs::rename(&tmp, path).map_err(io)
 }
