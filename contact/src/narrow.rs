@@ -72,12 +72,40 @@ struct NarrowWork {
     plane_b: Vec<f64>,
     feat_a: Vec<Option<Feature>>,
     near_b: Vec<NearEdge>,
+    /// n_g · d̂_k for every face g of a and near edge k of b (face-major).
+    normal_dot_b: Vec<f64>,
+    /// n_h · d̂ for every face h of b and the current edge of a.
+    normal_dot_a: Vec<f64>,
+    beyond_a: Vec<u64>,
+    beyond_b: Vec<u64>,
 }
 
-/// An edge of b that may touch a: id, start, direction and squared length.
+/// Per point (row of `plane`, `n_faces` wide): the bits of the faces among the first 64
+/// whose plane it lies at least `range` beyond. Faces past 64 get no bit, so every test
+/// built on the masks stays a sufficient condition for "cannot touch".
+#[inline]
+fn beyond_masks(plane: &[f64], n_points: usize, n_faces: usize, range: f64, out: &mut Vec<u64>) {
+    out.clear();
+    if n_faces == 0 {
+        out.resize(n_points, 0);
+        return;
+    }
+    out.extend(plane.chunks_exact(n_faces).map(|row| {
+        row.iter()
+            .take(64)
+            .enumerate()
+            .fold(0u64, |m, (f, s)| m | (((*s >= range) as u64) << f))
+    }));
+}
+
+/// An edge of b that may touch a: id, start, direction, squared length, adjacent faces
+/// and the sign of its into-face vectors.
 #[derive(Clone, Copy, Debug)]
 struct NearEdge {
     id: u32,
+    faces: [u16; 2],
+    sign: f64,
+    inv_len: f64,
     start: DVec3,
     dir: DVec3,
     len2: f64,
@@ -301,8 +329,25 @@ pub fn posed_contacts_witnessed(
     }
 }
 
-#[allow(clippy::too_many_arguments)]
+/// [`contacts_in`], with the slices of two tetrahedral cores cut to their known lengths
+/// first, so the compiler unrolls the loops of the commonest pair (loose elements).
 fn contacts(
+    ca: &PosedCore<'_>,
+    r_a: f64,
+    cb: &PosedCore<'_>,
+    r_b: f64,
+    work: &mut NarrowWork,
+    out: &mut Vec<FeatureContact>,
+) {
+    match (ca.as_tetrahedron(), cb.as_tetrahedron()) {
+        (Some(ta), Some(tb)) => contacts_in(&ta, r_a, &tb, r_b, work, out),
+        _ => contacts_in(ca, r_a, cb, r_b, work, out),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn contacts_in(
     ca: &PosedCore<'_>,
     r_a: f64,
     cb: &PosedCore<'_>,
@@ -318,24 +363,31 @@ fn contacts(
         plane_b,
         feat_a,
         near_b,
+        normal_dot_b,
+        normal_dot_a,
+        beyond_a,
+        beyond_b,
     } = work;
     // Separating face planes: all of a beyond one face of b (or all of b beyond one face
     // of a) by the range means no contact at all.
-    let separated = |pl: &[f64], n_pts: usize, n_faces: usize| {
-        (0..n_faces).any(|f| (0..n_pts).all(|i| pl[i * n_faces + f] >= range))
-    };
     cb.plane_distances(ca.vertices, plane);
-    if separated(plane, na, fb) {
+    beyond_masks(plane, na, fb, range, beyond_a);
+    if fb > 0 && beyond_a.iter().fold(u64::MAX, |m, x| m & x) != 0 {
         return;
     }
     ca.plane_distances(cb.vertices, plane_b);
-    if separated(plane_b, nb, fa) {
+    beyond_masks(plane_b, nb, fa, range, beyond_b);
+    if fa > 0 && beyond_b.iter().fold(u64::MAX, |m, x| m & x) != 0 {
         return;
     }
     // Vertices of a against b's core.
     feat_a.clear();
     feat_a.resize(na, None);
     for i in 0..na {
+        // A vertex beyond one face plane by the range cannot touch.
+        if beyond_a[i] != 0 {
+            continue;
+        }
         let pl = &plane[i * fb..(i + 1) * fb];
         let pa = ca.vertices[i];
         if let Some(c) = cb.closest_with_planes(pa, pl, range) {
@@ -354,6 +406,9 @@ fn contacts(
     }
     // Vertices of b against a's core.
     for j in 0..nb {
+        if beyond_b[j] != 0 {
+            continue;
+        }
         let pl = &plane_b[j * fa..(j + 1) * fa];
         if let Some(c) = ca.closest_with_planes(cb.vertices[j], pl, range) {
             if let Feature::Vertex(i) = c.feature
@@ -375,57 +430,88 @@ fn contacts(
     }
     // Edge pairs. An edge with both ends beyond range of one face plane of the other core
     // cannot touch it.
-    let far = |pl: &[f64], n_faces: usize, v0: u16, v1: u16| -> bool {
-        let (s0, s1) = (
-            &pl[v0 as usize * n_faces..(v0 as usize + 1) * n_faces],
-            &pl[v1 as usize * n_faces..(v1 as usize + 1) * n_faces],
-        );
-        s0.iter().zip(s1).any(|(x, y)| *x >= range && *y >= range)
-    };
+    let far = |mask: &[u64], v0: u16, v1: u16| mask[v0 as usize] & mask[v1 as usize] != 0;
     near_b.clear();
     near_b.extend(
         cb.edges
             .iter()
             .enumerate()
-            .filter(|(_, e)| !far(plane_b, fa, e.v[0], e.v[1]))
+            .filter(|(_, e)| !far(beyond_b, e.v[0], e.v[1]))
             .map(|(k, e)| {
                 let start = cb.vertices[e.v[0] as usize];
                 let dir = cb.vertices[e.v[1] as usize] - start;
                 NearEdge {
                     id: k as u32,
+                    faces: e.faces,
+                    sign: if e.flip { -1.0 } else { 1.0 },
+                    inv_len: e.inv_len,
                     start,
                     dir,
                     len2: dir.length_squared(),
                 }
             }),
     );
-    if near_b.is_empty() {
+    let m = near_b.len();
+    if m == 0 {
         return;
     }
+    // The Gauss-map screen of an edge pair (the cone test below without the positions):
+    // with w = d_a × d_b, the into-face vectors t of edge a satisfy t · w = ∓|d_a||d_b|
+    // (n · d̂_b) for its adjacent face normals n, and likewise for edge b, so the cone
+    // test's four values are σ |d_a||d_b|/|w| times the `gauss` values, σ = ±1 the side
+    // of b along w. A pair whose values allow neither sign cannot pass it.
+    normal_dot_b.clear();
+    for n in ca.normals {
+        normal_dot_b.extend(near_b.iter().map(|e| n.dot(e.dir) * e.inv_len));
+    }
     for (ea, edge_a) in ca.edges.iter().enumerate() {
-        if far(plane, fb, edge_a.v[0], edge_a.v[1]) {
+        if far(beyond_a, edge_a.v[0], edge_a.v[1]) {
             continue;
         }
         let p1 = ca.vertices[edge_a.v[0] as usize];
         let d1 = ca.vertices[edge_a.v[1] as usize] - p1;
         let a1 = d1.length_squared();
-        for nb in near_b.iter() {
-            let eb = nb.id;
+        let unit1 = d1 * edge_a.inv_len;
+        normal_dot_a.clear();
+        normal_dot_a.extend(cb.normals.iter().map(|n| n.dot(unit1)));
+        let sign_a = if edge_a.flip { -1.0 } else { 1.0 };
+        let row0 = &normal_dot_b[edge_a.faces[0] as usize * m..][..m];
+        let row1 = &normal_dot_b[edge_a.faces[1] as usize * m..][..m];
+        for ((nb, &g0), &g1) in near_b.iter().zip(row0).zip(row1) {
+            let gauss = [
+                -sign_a * g0,
+                sign_a * g1,
+                -nb.sign * normal_dot_a[nb.faces[0] as usize],
+                nb.sign * normal_dot_a[nb.faces[1] as usize],
+            ];
+            let above = gauss.iter().fold(false, |x, g| x | (*g > CONE_TOL));
+            let below = gauss.iter().fold(false, |x, g| x | (*g < -CONE_TOL));
+            if above & below {
+                continue;
+            }
             let Some((_, _, pa, qb)) = segment_interior_from(p1, d1, a1, nb.start, nb.dir, nb.len2)
             else {
                 continue;
             };
             let diff = qb - pa;
-            let d = diff.length();
-            if d >= range || d <= 0.0 {
+            let d2 = diff.length_squared();
+            if d2 >= range * range || d2 <= 0.0 {
                 continue;
             }
-            let u = diff / d;
-            let ta = ca.into_face(ea);
-            let tb = cb.into_face(eb as usize);
-            if ta.iter().any(|t| t.dot(u) > CONE_TOL) || tb.iter().any(|t| t.dot(-u) > CONE_TOL) {
+            let d = d2.sqrt();
+            if d >= range {
                 continue;
             }
+            // The normal is ±ŵ (exact, unlike diff / d for small d), on b's side.
+            let w = d1.cross(nb.dir);
+            let w_len = w.length();
+            let sigma = if diff.dot(w) >= 0.0 { 1.0 } else { -1.0 };
+            let tol = CONE_TOL * w_len * edge_a.inv_len * nb.inv_len;
+            if gauss.iter().any(|g| sigma * g > tol) || w_len <= 0.0 {
+                continue;
+            }
+            let u = w * (sigma / w_len);
+            let eb = nb.id;
             let overlap = range - d;
             out.push(FeatureContact {
                 key: feature_key(KIND_EDGE_EDGE, ea as u32, eb),

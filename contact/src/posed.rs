@@ -273,9 +273,34 @@ impl PosedBuffer {
     }
 }
 
-impl PosedCore<'_> {
+impl<'a> PosedCore<'a> {
+    /// The core with every slice cut to the lengths of a tetrahedron (4 vertices, 4
+    /// triangular faces, 6 edges), or `None` if it is not one: the narrow phase's
+    /// unrolled path.
+    #[inline(always)]
+    pub fn as_tetrahedron(&self) -> Option<PosedCore<'a>> {
+        if self.vertices.len() == 4
+            && self.normals.len() == 4
+            && self.offsets.len() == 4
+            && self.faces.len() == 4
+            && self.sides.len() == 12
+            && self.edges.len() == 6
+        {
+            Some(PosedCore {
+                vertices: &self.vertices[..4],
+                normals: &self.normals[..4],
+                offsets: &self.offsets[..4],
+                faces: &self.faces[..4],
+                sides: &self.sides[..12],
+                edges: &self.edges[..6],
+            })
+        } else {
+            None
+        }
+    }
+
     /// Signed distances of every point to every face plane, point-major, into `out`.
-    #[inline]
+    #[inline(always)]
     pub fn plane_distances(&self, points: &[DVec3], out: &mut Vec<f64>) {
         let nf = self.normals.len();
         out.resize(points.len() * nf, 0.0);
@@ -311,6 +336,7 @@ impl PosedCore<'_> {
     /// search as [`ConvexShape::closest_point`], in world coordinates, with the
     /// face-interior test done on the plane distances alone: the projection of p onto
     /// face f is inside f iff it lies below the plane of each face across a side of f.
+    #[inline(always)]
     pub fn closest_with_planes(&self, p: DVec3, plane: &[f64], range: f64) -> Option<Closest> {
         let (mut best_f, mut best_s) = (0usize, f64::NEG_INFINITY);
         for (f, &s) in plane.iter().enumerate() {
