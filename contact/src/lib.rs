@@ -15,9 +15,14 @@
 //!   contact points and no feature pair is counted twice;
 //! - [`PosedCores`]: every body's core posed in the world frame once per step (flat
 //!   per-chunk arrays with the compact topology beside them) for [`posed_contacts`], the
-//!   same narrow phase without per-pair transforms, and [`posed_contacts_witnessed`],
-//!   which carries a separating edge-pair axis per non-touching pair from step to step and
-//!   skips the pair while that axis still separates the cores by the range;
+//!   same narrow phase without per-pair transforms, and [`posed_contacts_cached`],
+//!   which carries a [`PairCache`] from step to step: a separating edge-pair axis per
+//!   non-touching pair (the pair is skipped while that axis still separates the cores by
+//!   the range) and, for two tetrahedra, each vertex's closest feature (taken without a
+//!   search while the vertex lies inside that feature's Voronoi region by a margin);
+//!   the contacts never depend on the cache. Two tetrahedra take an unrolled path;
+//!   vertices and edges beyond range of one face plane are skipped by bit masks, and
+//!   edge pairs are screened by their Gauss-map arcs before the segment test;
 //! - walls: [`WallMesh`] triangle meshes and [`wall_contacts`];
 //! - the broad phase ([`sphere_pairs`], [`triangle_pairs`]) with a Verlet skin: a cell
 //!   grid over bounding spheres, and for walls a grid of binned triangles that each body
@@ -69,8 +74,9 @@ pub use law::{
     tangential_force,
 };
 pub use narrow::{
-    FeatureContact, KIND_EDGE_EDGE, KIND_VERTEX_A, KIND_VERTEX_B, NO_WITNESS, NarrowScratch, Pose,
-    body_contacts, core_distance, feature_key, posed_contacts, posed_contacts_witnessed,
+    FeatureContact, KIND_EDGE_EDGE, KIND_VERTEX_A, KIND_VERTEX_B, NO_WITNESS, NarrowScratch,
+    PairCache, Pose, body_contacts, core_distance, feature_key, posed_contacts,
+    posed_contacts_cached,
 };
 pub use pair::{PairForce, RigidMotion, resolve_pair};
 pub use posed::{POSED_CHUNK, PosedBuffer, PosedChunk, PosedCore, PosedCores};

@@ -64,6 +64,22 @@ pub struct NarrowScratch {
     pose_a: PosedBuffer,
     pose_b: PosedBuffer,
     work: NarrowWork,
+    cached_queries: u64,
+    cacheable_queries: u64,
+}
+
+impl NarrowScratch {
+    /// How many vertex queries of [`posed_contacts_cached`] a cached closest feature
+    /// decided (without a search) through this scratch (a statistic).
+    pub fn cached_queries(&self) -> u64 {
+        self.cached_queries
+    }
+
+    /// How many vertex queries of [`posed_contacts_cached`] between two tetrahedra (the
+    /// ones the cache serves) ran through this scratch, cached or searched.
+    pub fn cacheable_queries(&self) -> u64 {
+        self.cacheable_queries
+    }
 }
 
 #[derive(Default, Debug, Clone)]
@@ -85,21 +101,23 @@ struct NarrowWork {
 /// built on the masks stays a sufficient condition for "cannot touch".
 #[inline]
 fn beyond_masks(plane: &[f64], n_points: usize, n_faces: usize, range: f64, out: &mut Vec<u64>) {
-    out.clear();
+    // Resized and written in place: small extends cost more than their work here.
+    out.resize(n_points, 0);
     if n_faces == 0 {
-        out.resize(n_points, 0);
+        out.fill(0);
         return;
     }
-    out.extend(plane.chunks_exact(n_faces).map(|row| {
-        row.iter()
-            .take(64)
-            .enumerate()
-            .fold(0u64, |m, (f, s)| m | (((*s >= range) as u64) << f))
-    }));
+    for (m, row) in out.iter_mut().zip(plane.chunks_exact(n_faces)) {
+        let mut bits = 0u64;
+        for (f, s) in row[..row.len().min(64)].iter().enumerate() {
+            bits |= ((*s >= range) as u64) << f;
+        }
+        *m = bits;
+    }
 }
 
-/// An edge of b that may touch a: id, start, direction, squared length, adjacent faces
-/// and the sign of its into-face vectors.
+/// An edge of b that may touch a: id, adjacent faces, the sign of its into-face vectors,
+/// 1/length, start, direction and squared length.
 #[derive(Clone, Copy, Debug)]
 struct NearEdge {
     id: u32,
@@ -209,10 +227,11 @@ pub fn body_contacts(
         pose_a: buf_a,
         pose_b: buf_b,
         work,
+        ..
     } = scratch;
     let ca = buf_a.pose(a, pose_a);
     let cb = buf_b.pose(b, pose_b);
-    contacts(&ca, r_a, &cb, r_b, work, out);
+    contacts(&ca, r_a, &cb, r_b, work, None, out);
 }
 
 /// Appends the contacts between dilated bodies a and b, given their cores posed in the
@@ -226,11 +245,56 @@ pub fn posed_contacts(
     scratch: &mut NarrowScratch,
     out: &mut Vec<FeatureContact>,
 ) {
-    contacts(ca, r_a, cb, r_b, &mut scratch.work, out);
+    contacts(ca, r_a, cb, r_b, &mut scratch.work, None, out);
 }
 
-/// No separating-axis witness yet ([`posed_contacts_witnessed`]).
+/// No separating-axis witness yet ([`posed_contacts_cached`]).
 pub const NO_WITNESS: u32 = u32::MAX;
+
+/// What a body pair carries from step to step to skip work in [`posed_contacts_cached`].
+/// It never changes a contact: any cache gives exactly the contacts of
+/// [`posed_contacts`], so it need not be checkpointed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PairCache {
+    /// The separating-axis witness (an edge pair of a non-touching pair), or
+    /// [`NO_WITNESS`].
+    pub witness: u32,
+    /// For two tetrahedra: each vertex's closest feature on the other core last step, one
+    /// byte per vertex (a's four, then b's; 0 for none), tried before a search
+    /// ([`PosedCore::closest_cached`]).
+    pub features: u64,
+}
+
+impl Default for PairCache {
+    fn default() -> Self {
+        Self {
+            witness: NO_WITNESS,
+            features: 0,
+        }
+    }
+}
+
+/// One byte for a feature of id below 64 (0: none).
+#[inline(always)]
+fn feature_code(f: Option<Feature>) -> u64 {
+    match f {
+        Some(Feature::Face(k)) if k < 64 => 0x40 | k as u64,
+        Some(Feature::Edge(k)) if k < 64 => 0x80 | k as u64,
+        Some(Feature::Vertex(k)) if k < 64 => 0xc0 | k as u64,
+        _ => 0,
+    }
+}
+
+#[inline(always)]
+fn feature_of(code: u64) -> Option<Feature> {
+    let k = (code & 0x3f) as u32;
+    match code & 0xc0 {
+        0x40 => Some(Feature::Face(k)),
+        0x80 => Some(Feature::Edge(k)),
+        0xc0 => Some(Feature::Vertex(k)),
+        _ => None,
+    }
+}
 
 /// A pair without contact for which no edge axis separates the cores (their closest
 /// features are not an edge pair): not searched again until it touches or the pair list
@@ -293,23 +357,26 @@ fn find_edge_witness(ca: &PosedCore<'_>, cb: &PosedCore<'_>, range: f64) -> u32 
     NO_WITNESS
 }
 
-/// [`posed_contacts`] with a per-pair separating-axis witness carried from step to step:
-/// a pair that had no contact keeps the edge pair whose axis separated its cores, and
-/// while that axis still separates them by the range the narrow phase is skipped (it
-/// would find nothing: see [`WITNESS_MARGIN`]). The contacts are exactly those of
-/// [`posed_contacts`], whatever the witness; it only saves work on near, non-touching
-/// pairs (about 40 % of a dense bed's candidates).
+/// [`posed_contacts`] with a per-pair cache carried from step to step ([`PairCache`]):
+/// - a pair that had no contact keeps the edge pair whose axis separated its cores, and
+///   while that axis still separates them by the range the narrow phase is skipped (it
+///   would find nothing: see [`WITNESS_MARGIN`]; about 40 % of a dense bed's candidates);
+/// - two tetrahedra keep each vertex's closest feature, and a vertex still inside that
+///   feature's Voronoi region (by a margin) takes it without a search.
+///
+/// The contacts are exactly those of [`posed_contacts`], whatever the cache.
 #[allow(clippy::too_many_arguments)]
-pub fn posed_contacts_witnessed(
+pub fn posed_contacts_cached(
     ca: &PosedCore<'_>,
     r_a: f64,
     cb: &PosedCore<'_>,
     r_b: f64,
-    witness: &mut u32,
+    cache: &mut PairCache,
     scratch: &mut NarrowScratch,
     out: &mut Vec<FeatureContact>,
 ) {
     let range = r_a + r_b;
+    let witness = &mut cache.witness;
     if *witness < WITNESS_NOT_FOUND {
         let (ea, eb) = ((*witness >> 16) as usize, (*witness & 0xffff) as usize);
         if edge_axis_separates(ca, cb, ea, eb, range) {
@@ -318,7 +385,17 @@ pub fn posed_contacts_witnessed(
         *witness = NO_WITNESS;
     }
     let n0 = out.len();
-    contacts(ca, r_a, cb, r_b, &mut scratch.work, out);
+    let [cached, cacheable] = contacts(
+        ca,
+        r_a,
+        cb,
+        r_b,
+        &mut scratch.work,
+        Some(&mut cache.features),
+        out,
+    );
+    scratch.cached_queries += cached;
+    scratch.cacheable_queries += cacheable;
     if out.len() > n0 {
         *witness = NO_WITNESS;
     } else if *witness == NO_WITNESS {
@@ -330,31 +407,35 @@ pub fn posed_contacts_witnessed(
 }
 
 /// [`contacts_in`], with the slices of two tetrahedral cores cut to their known lengths
-/// first, so the compiler unrolls the loops of the commonest pair (loose elements).
+/// first, so the compiler unrolls the loops of the commonest pair (loose elements); with
+/// `features` ([`PairCache::features`]), two tetrahedra try their cached closest features
+/// first. Returns how many vertex queries the cache decided, and how many it could have.
 fn contacts(
     ca: &PosedCore<'_>,
     r_a: f64,
     cb: &PosedCore<'_>,
     r_b: f64,
     work: &mut NarrowWork,
+    features: Option<&mut u64>,
     out: &mut Vec<FeatureContact>,
-) {
+) -> [u64; 2] {
     match (ca.as_tetrahedron(), cb.as_tetrahedron()) {
-        (Some(ta), Some(tb)) => contacts_in(&ta, r_a, &tb, r_b, work, out),
-        _ => contacts_in(ca, r_a, cb, r_b, work, out),
+        (Some(ta), Some(tb)) => contacts_in::<true>(&ta, r_a, &tb, r_b, work, features, out),
+        _ => contacts_in::<false>(ca, r_a, cb, r_b, work, None, out),
     }
 }
 
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn contacts_in(
+fn contacts_in<const TET: bool>(
     ca: &PosedCore<'_>,
     r_a: f64,
     cb: &PosedCore<'_>,
     r_b: f64,
     work: &mut NarrowWork,
+    features: Option<&mut u64>,
     out: &mut Vec<FeatureContact>,
-) {
+) -> [u64; 2] {
     let range = r_a + r_b;
     let (na, nb) = (ca.vertices.len(), cb.vertices.len());
     let (fa, fb) = (ca.normals.len(), cb.normals.len());
@@ -373,13 +454,34 @@ fn contacts_in(
     cb.plane_distances(ca.vertices, plane);
     beyond_masks(plane, na, fb, range, beyond_a);
     if fb > 0 && beyond_a.iter().fold(u64::MAX, |m, x| m & x) != 0 {
-        return;
+        return [0; 2];
     }
     ca.plane_distances(cb.vertices, plane_b);
     beyond_masks(plane_b, nb, fa, range, beyond_b);
     if fa > 0 && beyond_b.iter().fold(u64::MAX, |m, x| m & x) != 0 {
-        return;
+        return [0; 2];
     }
+    // The closest feature of vertex `slot` (a's 0..4, b's 4..8 for two tetrahedra): from
+    // the cache when its region still holds, else by a search (the cache then learns it).
+    let (old_codes, mut new_codes) = (features.as_deref().copied(), 0u64);
+    let (mut cached, mut cacheable) = (0u64, 0u64);
+    let mut closest = |core: &PosedCore<'_>, p: DVec3, pl: &[f64], slot: usize| {
+        let old = old_codes.filter(|_| TET && slot < 8);
+        cacheable += old.is_some() as u64;
+        if let Some(f) = old.and_then(|c| feature_of(c >> (8 * slot) & 0xff))
+            && let Some(found) = core.closest_cached(p, pl, range, f)
+        {
+            cached += 1;
+            new_codes |= feature_code(Some(f)) << (8 * slot);
+            return found;
+        }
+        if old.is_none() {
+            return core.closest_with_planes(p, pl, range);
+        }
+        let (found, f) = core.closest_feature_with_planes(p, pl, range);
+        new_codes |= feature_code(f) << (8 * slot);
+        found
+    };
     // Vertices of a against b's core.
     feat_a.clear();
     feat_a.resize(na, None);
@@ -390,7 +492,7 @@ fn contacts_in(
         }
         let pl = &plane[i * fb..(i + 1) * fb];
         let pa = ca.vertices[i];
-        if let Some(c) = cb.closest_with_planes(pa, pl, range) {
+        if let Some(c) = closest(cb, pa, pl, i) {
             feat_a[i] = Some(c.feature);
             let normal = -c.normal;
             let overlap = range - c.distance;
@@ -410,7 +512,7 @@ fn contacts_in(
             continue;
         }
         let pl = &plane_b[j * fa..(j + 1) * fa];
-        if let Some(c) = ca.closest_with_planes(cb.vertices[j], pl, range) {
+        if let Some(c) = closest(ca, cb.vertices[j], pl, 4 + j) {
             if let Feature::Vertex(i) = c.feature
                 && feat_a[i as usize] == Some(Feature::Vertex(j as u32))
             {
@@ -428,29 +530,61 @@ fn contacts_in(
             });
         }
     }
+    if let Some(codes) = features {
+        *codes = new_codes;
+    }
+    edge_pairs(
+        ca,
+        r_a,
+        cb,
+        r_b,
+        beyond_a,
+        beyond_b,
+        near_b,
+        normal_dot_b,
+        normal_dot_a,
+        out,
+    );
+    [cached, cacheable]
+}
+
+/// The edge-edge contacts of [`contacts_in`], given each vertex's beyond-range masks.
+#[allow(clippy::too_many_arguments)]
+#[inline(never)]
+fn edge_pairs(
+    ca: &PosedCore<'_>,
+    r_a: f64,
+    cb: &PosedCore<'_>,
+    r_b: f64,
+    beyond_a: &[u64],
+    beyond_b: &[u64],
+    near_b: &mut Vec<NearEdge>,
+    normal_dot_b: &mut Vec<f64>,
+    normal_dot_a: &mut Vec<f64>,
+    out: &mut Vec<FeatureContact>,
+) {
+    let range = r_a + r_b;
+    let (fa, fb) = (ca.normals.len(), cb.normals.len());
     // Edge pairs. An edge with both ends beyond range of one face plane of the other core
     // cannot touch it.
     let far = |mask: &[u64], v0: u16, v1: u16| mask[v0 as usize] & mask[v1 as usize] != 0;
     near_b.clear();
-    near_b.extend(
-        cb.edges
-            .iter()
-            .enumerate()
-            .filter(|(_, e)| !far(beyond_b, e.v[0], e.v[1]))
-            .map(|(k, e)| {
-                let start = cb.vertices[e.v[0] as usize];
-                let dir = cb.vertices[e.v[1] as usize] - start;
-                NearEdge {
-                    id: k as u32,
-                    faces: e.faces,
-                    sign: if e.flip { -1.0 } else { 1.0 },
-                    inv_len: e.inv_len,
-                    start,
-                    dir,
-                    len2: dir.length_squared(),
-                }
-            }),
-    );
+    for (k, e) in cb.edges.iter().enumerate() {
+        if far(beyond_b, e.v[0], e.v[1]) {
+            continue;
+        }
+        let start = cb.vertices[e.v[0] as usize];
+        let dir = cb.vertices[e.v[1] as usize] - start;
+        near_b.push(NearEdge {
+            id: k as u32,
+            faces: e.faces,
+            sign: if e.flip { -1.0 } else { 1.0 },
+            inv_len: e.inv_len,
+            start,
+            dir,
+            len2: dir.length_squared(),
+        });
+    }
     let m = near_b.len();
     if m == 0 {
         return;
@@ -460,10 +594,13 @@ fn contacts_in(
     // (n · d̂_b) for its adjacent face normals n, and likewise for edge b, so the cone
     // test's four values are σ |d_a||d_b|/|w| times the `gauss` values, σ = ±1 the side
     // of b along w. A pair whose values allow neither sign cannot pass it.
-    normal_dot_b.clear();
-    for n in ca.normals {
-        normal_dot_b.extend(near_b.iter().map(|e| n.dot(e.dir) * e.inv_len));
+    normal_dot_b.resize(fa * m, 0.0);
+    for (row, n) in normal_dot_b.chunks_exact_mut(m).zip(ca.normals) {
+        for (o, e) in row.iter_mut().zip(near_b.iter()) {
+            *o = n.dot(e.dir) * e.inv_len;
+        }
     }
+    normal_dot_a.resize(fb, 0.0);
     for (ea, edge_a) in ca.edges.iter().enumerate() {
         if far(beyond_a, edge_a.v[0], edge_a.v[1]) {
             continue;
@@ -472,20 +609,29 @@ fn contacts_in(
         let d1 = ca.vertices[edge_a.v[1] as usize] - p1;
         let a1 = d1.length_squared();
         let unit1 = d1 * edge_a.inv_len;
-        normal_dot_a.clear();
-        normal_dot_a.extend(cb.normals.iter().map(|n| n.dot(unit1)));
+        for (o, n) in normal_dot_a.iter_mut().zip(cb.normals) {
+            *o = n.dot(unit1);
+        }
         let sign_a = if edge_a.flip { -1.0 } else { 1.0 };
         let row0 = &normal_dot_b[edge_a.faces[0] as usize * m..][..m];
         let row1 = &normal_dot_b[edge_a.faces[1] as usize * m..][..m];
-        for ((nb, &g0), &g1) in near_b.iter().zip(row0).zip(row1) {
+        let near = &near_b[..m];
+        for k in 0..m {
+            let nb = &near[k];
             let gauss = [
-                -sign_a * g0,
-                sign_a * g1,
+                -sign_a * row0[k],
+                sign_a * row1[k],
                 -nb.sign * normal_dot_a[nb.faces[0] as usize],
                 nb.sign * normal_dot_a[nb.faces[1] as usize],
             ];
-            let above = gauss.iter().fold(false, |x, g| x | (*g > CONE_TOL));
-            let below = gauss.iter().fold(false, |x, g| x | (*g < -CONE_TOL));
+            let above = (gauss[0] > CONE_TOL)
+                | (gauss[1] > CONE_TOL)
+                | (gauss[2] > CONE_TOL)
+                | (gauss[3] > CONE_TOL);
+            let below = (gauss[0] < -CONE_TOL)
+                | (gauss[1] < -CONE_TOL)
+                | (gauss[2] < -CONE_TOL)
+                | (gauss[3] < -CONE_TOL);
             if above & below {
                 continue;
             }

@@ -17,6 +17,33 @@ use glam::{DMat3, DVec3};
 use crate::narrow::Pose;
 use crate::shape::{Closest, ConvexShape, Feature};
 
+/// Relative margin (to the range) by which a point must lie inside the Voronoi region of
+/// its cached closest feature for [`PosedCore::closest_cached`] to take it without a
+/// search: far above the round-off of the region tests (about 1e-16 of the coordinates),
+/// so whenever it decides, the search would have picked the same feature.
+pub const REGION_MARGIN: f64 = 1e-9;
+
+/// Least distance along a cached edge from its ends, relative to the distance of the
+/// point, for [`PosedCore::closest_cached`] to take the edge: the end vertex is then
+/// farther by (10⁻⁶)² = 10⁻¹² relative in the squared distance, a thousand times the
+/// round-off of the search's comparison.
+const EDGE_END_MARGIN: f64 = 1e-6;
+
+/// The closest point q of an edge or vertex to p at squared distance d2, when in range.
+#[inline(always)]
+fn point_closest(p: DVec3, q: DVec3, d2: f64, range: f64, feature: Feature) -> Option<Closest> {
+    let d = d2.sqrt();
+    if d >= range || d <= 0.0 {
+        return None;
+    }
+    Some(Closest {
+        distance: d,
+        point: q,
+        normal: (p - q) / d,
+        feature,
+    })
+}
+
 /// Bodies per chunk of [`PosedCores`] (the unit of parallel posing).
 pub const POSED_CHUNK: usize = 256;
 
@@ -44,6 +71,8 @@ pub struct EdgeTopology {
     pub flip: bool,
     /// 1 / length of the edge (rotation invariant).
     pub inv_len: f64,
+    /// The cosine between the normals of the two adjacent faces (rotation invariant).
+    pub cos: f64,
 }
 
 /// One body's posed core (world frame) with the topology the narrow phase needs, in
@@ -101,6 +130,9 @@ fn topology(
             faces: [e.faces[0] as u16, e.faces[1] as u16],
             flip: fs[e.faces[0] as usize].normal.cross(d).dot(e.into_face[0]) < 0.0,
             inv_len: 1.0 / d.length(),
+            cos: fs[e.faces[0] as usize]
+                .normal
+                .dot(fs[e.faces[1] as usize].normal),
         }
     }));
 }
@@ -338,6 +370,20 @@ impl<'a> PosedCore<'a> {
     /// face f is inside f iff it lies below the plane of each face across a side of f.
     #[inline(always)]
     pub fn closest_with_planes(&self, p: DVec3, plane: &[f64], range: f64) -> Option<Closest> {
+        self.closest_feature_with_planes(p, plane, range).0
+    }
+
+    /// [`PosedCore::closest_with_planes`] with the feature whose Voronoi region holds p
+    /// outside the core, also when it is out of range (`None` when p is inside the core,
+    /// beyond the range of a face plane, or the search found nothing): what
+    /// [`PosedCore::closest_cached`] takes next step.
+    #[inline(always)]
+    pub fn closest_feature_with_planes(
+        &self,
+        p: DVec3,
+        plane: &[f64],
+        range: f64,
+    ) -> (Option<Closest>, Option<Feature>) {
         let (mut best_f, mut best_s) = (0usize, f64::NEG_INFINITY);
         for (f, &s) in plane.iter().enumerate() {
             if s > best_s {
@@ -346,16 +392,17 @@ impl<'a> PosedCore<'a> {
             }
         }
         if best_s >= range {
-            return None;
+            return (None, None);
         }
         if best_s <= 0.0 {
             let n = self.normals[best_f];
-            return Some(Closest {
+            let inside = Closest {
                 distance: best_s,
                 point: p - n * best_s,
                 normal: n,
                 feature: Feature::Face(best_f as u32),
-            });
+            };
+            return (Some(inside), None);
         }
         let sides_of = |f: usize| {
             let [first, count] = self.faces[f];
@@ -371,13 +418,8 @@ impl<'a> PosedCore<'a> {
                 .iter()
                 .all(|side| plane[side.across as usize] - s * side.cos <= 0.0)
             {
-                let n = self.normals[f];
-                return Some(Closest {
-                    distance: s,
-                    point: p - n * s,
-                    normal: n,
-                    feature: Feature::Face(f as u32),
-                });
+                let feature = Feature::Face(f as u32);
+                return (Some(self.face_closest(p, f, s)), Some(feature));
             }
         }
         let mut best: Option<(f64, DVec3, Feature)> = None;
@@ -398,7 +440,8 @@ impl<'a> PosedCore<'a> {
                 // Closest point of the segment (the edge's stored 1/length: no division).
                 let ab = b - a;
                 let t = ((p - a).dot(ab) * edge.inv_len * edge.inv_len).clamp(0.0, 1.0);
-                let q = a + ab * t;
+                // A vertex is taken as it is (the cache's evaluation must agree).
+                let q = if t >= 1.0 { b } else { a + ab * t };
                 let d2 = (p - q).length_squared();
                 if best.is_none_or(|(bd, _, _)| d2 < bd) {
                     let feature = if t <= 0.0 {
@@ -412,16 +455,90 @@ impl<'a> PosedCore<'a> {
                 }
             }
         }
-        let (d2, q, feature) = best?;
-        let d = d2.sqrt();
-        if d >= range || d <= 0.0 {
-            return None;
+        let Some((d2, q, feature)) = best else {
+            return (None, None);
+        };
+        (point_closest(p, q, d2, range, feature), Some(feature))
+    }
+
+    #[inline(always)]
+    fn face_closest(&self, p: DVec3, f: usize, s: f64) -> Closest {
+        let n = self.normals[f];
+        Closest {
+            distance: s,
+            point: p - n * s,
+            normal: n,
+            feature: Feature::Face(f as u32),
         }
-        Some(Closest {
-            distance: d,
-            point: q,
-            normal: (p - q) / d,
-            feature,
-        })
+    }
+
+    /// The closest point of `p` when `feature` (last step's, from
+    /// [`PosedCore::closest_feature_with_planes`]) still owns p's Voronoi region by a
+    /// margin of [`REGION_MARGIN`] × range: exactly what the search would return then
+    /// (the same arithmetic on the same feature), found by testing one region instead of
+    /// searching. `None` when the region test fails and the caller must search.
+    #[inline(always)]
+    pub fn closest_cached(
+        &self,
+        p: DVec3,
+        plane: &[f64],
+        range: f64,
+        feature: Feature,
+    ) -> Option<Option<Closest>> {
+        let m = REGION_MARGIN * range;
+        match feature {
+            Feature::Face(f) => {
+                let f = f as usize;
+                let s = *plane.get(f)?;
+                let [first, count] = *self.faces.get(f)?;
+                let sides = self.sides.get(first as usize..(first + count) as usize)?;
+                // Strictly outside f, every projection test passed with room to spare,
+                // and no face plane beyond range (the caller skips those points).
+                let inside = s > m
+                    && s < range
+                    && sides
+                        .iter()
+                        .all(|side| plane[side.across as usize] - s * side.cos <= -m);
+                inside.then(|| Some(self.face_closest(p, f, s)))
+            }
+            Feature::Edge(e) => {
+                let edge = self.edges.get(e as usize)?;
+                let (s0, s1) = (plane[edge.faces[0] as usize], plane[edge.faces[1] as usize]);
+                let a = self.vertices[edge.v[0] as usize];
+                let ab = self.vertices[edge.v[1] as usize] - a;
+                let t = (p - a).dot(ab) * edge.inv_len * edge.inv_len;
+                // p − q inside the cone of the two face normals (α n_0 + β n_1 with
+                // α (1 − c²) = s_0 − c s_1, β likewise), with room.
+                if !(s0 - edge.cos * s1 >= m && s1 - edge.cos * s0 >= m) {
+                    return None;
+                }
+                let q = a + ab * t.clamp(0.0, 1.0);
+                let d2 = (p - q).length_squared();
+                // Interior of the edge, and far enough from its ends that an end is farther
+                // by much more than round-off: near an end the squared distances to the edge
+                // and to the end vertex differ only by (t L)², second order.
+                let l2 = d2 * EDGE_END_MARGIN * EDGE_END_MARGIN * edge.inv_len * edge.inv_len;
+                let room = t.min(1.0 - t);
+                let inside = room >= REGION_MARGIN && room * room >= l2;
+                inside.then(|| point_closest(p, q, d2, range, Feature::Edge(e)))
+            }
+            Feature::Vertex(v) => {
+                let q = *self.vertices.get(v as usize)?;
+                let dp = p - q;
+                // Inside the vertex's normal cone: p − v makes an obtuse angle, with room,
+                // with every edge leaving v.
+                let inside = self.edges.iter().all(|edge| {
+                    let w = if edge.v[0] as u32 == v {
+                        edge.v[1]
+                    } else if edge.v[1] as u32 == v {
+                        edge.v[0]
+                    } else {
+                        return true;
+                    };
+                    dp.dot(self.vertices[w as usize] - q) * edge.inv_len <= -m
+                });
+                inside.then(|| point_closest(p, q, dp.length_squared(), range, feature))
+            }
+        }
     }
 }

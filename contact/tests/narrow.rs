@@ -3,9 +3,9 @@
 
 use glam::{DQuat, DVec3};
 use krossa_contact::{
-    ConvexShape, FeatureContact, KIND_EDGE_EDGE, NO_WITNESS, NarrowScratch, Pose, PosedBuffer,
-    PosedWall, WallMesh, WallScratch, body_contacts, core_distance, posed_contacts,
-    posed_contacts_witnessed, wall_contacts,
+    ConvexShape, FeatureContact, KIND_EDGE_EDGE, NO_WITNESS, NarrowScratch, PairCache, Pose,
+    PosedBuffer, PosedWall, WallMesh, WallScratch, body_contacts, core_distance, posed_contacts,
+    posed_contacts_cached, wall_contacts,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -364,31 +364,37 @@ fn wall_contacts_do_not_double_count_shared_edges() {
     }
 }
 
-/// The separating-axis witness never changes a result: over 200 random trajectories of
-/// two random cores drifting and tumbling through each other (approach, contact,
-/// separation; 400 steps each), `posed_contacts_witnessed` with its witness carried from
-/// step to step returns exactly (bit for bit) the contacts of `posed_contacts`, and it
-/// does skip pairs (a witness is in use on a good share of the non-touching steps).
+/// The pair cache never changes a result: over 300 random trajectories of two random cores
+/// (the last 100 two tetrahedra) drifting and tumbling through each other (approach,
+/// contact, separation; 400 steps each), `posed_contacts_cached` with its cache carried
+/// from step to step returns exactly (bit for bit) the contacts of `posed_contacts`; and
+/// the cache does work: a witness is in use on a good share of the non-touching steps,
+/// and the cached closest features decide most vertex queries of touching tetrahedra.
 #[test]
-fn witness_skips_only_pairs_without_contact() {
+fn pair_cache_never_changes_a_contact() {
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     let (mut buf_a, mut buf_b) = (PosedBuffer::default(), PosedBuffer::default());
     let (mut s1, mut s2) = (NarrowScratch::default(), NarrowScratch::default());
     let (mut plain, mut witnessed) = (Vec::new(), Vec::new());
     let (mut empty_steps, mut witnessed_steps, mut contact_steps) = (0usize, 0usize, 0usize);
     let mut trajectories = 0;
-    while trajectories < 200 {
+    let mut tet_contact_steps = 0usize;
+    while trajectories < 300 {
         let (Some((sa, _)), Some((sb, _))) = (random_shape(&mut rng), random_shape(&mut rng))
         else {
             continue;
         };
+        let tets = sa.vertices().len() == 4 && sb.vertices().len() == 4;
+        if trajectories >= 200 && !tets {
+            continue;
+        }
         trajectories += 1;
         let r = rng.random_range(0.01..0.1);
         let start = random_unit(&mut rng) * 2.5;
         let velocity = -start / 200.0 + random_unit(&mut rng) * 0.002;
         let (axis_a, axis_b) = (random_unit(&mut rng), random_unit(&mut rng));
         let (q_a, q_b) = (random_rotation(&mut rng), random_rotation(&mut rng));
-        let mut witness = NO_WITNESS;
+        let mut cache = PairCache::default();
         for step in 0..400 {
             let t = step as f64;
             let pa = Pose {
@@ -404,20 +410,30 @@ fn witness_skips_only_pairs_without_contact() {
             plain.clear();
             witnessed.clear();
             posed_contacts(&ca, r, &cb, r, &mut s1, &mut plain);
-            let held = witness < NO_WITNESS - 1;
-            posed_contacts_witnessed(&ca, r, &cb, r, &mut witness, &mut s2, &mut witnessed);
+            let held = cache.witness < NO_WITNESS - 1;
+            posed_contacts_cached(&ca, r, &cb, r, &mut cache, &mut s2, &mut witnessed);
             assert_eq!(plain, witnessed, "trajectory {trajectories}, step {step}");
             if plain.is_empty() {
                 empty_steps += 1;
                 witnessed_steps += held as usize;
             } else {
                 contact_steps += 1;
+                tet_contact_steps += tets as usize;
             }
         }
     }
     assert!(
         contact_steps > 1000,
         "only {contact_steps} steps in contact"
+    );
+    // Most vertex queries between two tetrahedra are decided by the cache (these bodies
+    // turn by 0.2° a step and plough through each other; a resting bed does better).
+    assert!(
+        tet_contact_steps > 1000 && 2 * s2.cached_queries() > s2.cacheable_queries(),
+        "{} of {} vertex queries cached over {tet_contact_steps} touching steps of two \
+         tetrahedra",
+        s2.cached_queries(),
+        s2.cacheable_queries()
     );
     assert!(
         witnessed_steps * 4 > empty_steps,

@@ -3,9 +3,9 @@
 
 use glam::{DQuat, DVec3};
 use krossa_contact::{
-    ContactLaw, ContactParams, ConvexShape, FeatureContact, HistoryEntry, Material, NO_WITNESS,
-    NarrowScratch, PairForce, PairHistory, PosedCores, PosedWall, RigidMotion, WallContact,
-    WallScratch, max_displacement, posed_contacts, posed_contacts_witnessed, resolve_pair,
+    ContactLaw, ContactParams, ConvexShape, FeatureContact, HistoryEntry, Material, NarrowScratch,
+    PairCache, PairForce, PairHistory, PosedCores, PosedWall, RigidMotion, WallContact,
+    WallScratch, max_displacement, posed_contacts, posed_contacts_cached, resolve_pair,
     sphere_pairs, triangle_pairs, wall_contacts,
 };
 use krossa_fracture::{BodyStates, BondSet, BondedRock, BreakableRock, ElementFrame, SpringLaw};
@@ -224,9 +224,9 @@ pub struct World {
     adjacency_stale: bool,
     /// The body-pair chunk outputs of the last force evaluation, reused by the next.
     body_out: Vec<ChunkOut>,
-    /// Per body pair, the separating-axis witness of the narrow phase (it only skips work
-    /// that would find no contact, so it is not part of the state).
-    witness: Vec<u32>,
+    /// Per body pair, the narrow phase's cache (separating-axis witness, closest features:
+    /// it only skips work and never changes a contact, so it is not part of the state).
+    pair_cache: Vec<PairCache>,
     /// The body pairs' previous range and history buffers, reused by the next step.
     spare: (Vec<[u32; 2]>, Vec<HistoryEntry>),
     omega: Vec<DVec3>,
@@ -247,8 +247,8 @@ struct ChunkOut {
     triangle_forces: Vec<(u32, DVec3)>,
     /// Per wall contact (beside `triangle_forces`): F_n and F_n |v_slip|.
     triangle_wear: Vec<[f64; 2]>,
-    /// Per body pair: its separating-axis witness after this step.
-    witness: Vec<u32>,
+    /// Per body pair: its narrow-phase cache after this step.
+    pair_cache: Vec<PairCache>,
 }
 
 impl ChunkOut {
@@ -259,14 +259,14 @@ impl ChunkOut {
         self.penetrations = 0;
         self.triangle_forces.clear();
         self.triangle_wear.clear();
-        self.witness.clear();
+        self.pair_cache.clear();
     }
 
     fn with_capacity(pairs: usize) -> Self {
         Self {
             forces: Vec::with_capacity(pairs),
             lens: Vec::with_capacity(pairs),
-            witness: Vec::with_capacity(pairs),
+            pair_cache: Vec::with_capacity(pairs),
             history: Vec::with_capacity(4 * pairs),
             ..Default::default()
         }
@@ -336,7 +336,7 @@ impl World {
             spare: Default::default(),
             adjacency: Default::default(),
             adjacency_stale: true,
-            witness: Vec::new(),
+            pair_cache: Vec::new(),
             body_out: Vec::new(),
             omega: Vec::new(),
             skin_m: 0.0,
@@ -622,12 +622,12 @@ impl World {
         self.adjacency_stale = false;
     }
 
-    /// The contacts of pair (i, j) with the pair's separating-axis witness.
-    fn pair_contacts_witnessed(
+    /// The contacts of pair (i, j) with the pair's narrow-phase cache.
+    fn pair_contacts_cached(
         &self,
         i: usize,
         j: usize,
-        witness: &mut u32,
+        cache: &mut PairCache,
         scratch: &mut NarrowScratch,
         out: &mut Vec<FeatureContact>,
     ) {
@@ -635,12 +635,12 @@ impl World {
             return;
         }
         let b = &self.state.bodies;
-        posed_contacts_witnessed(
+        posed_contacts_cached(
             &self.cores.core(i),
             b.dilation_m[i],
             &self.cores.core(j),
             b.dilation_m[j],
-            witness,
+            cache,
             scratch,
             out,
         );
@@ -756,7 +756,7 @@ impl World {
         let pairs: Vec<[u32; 2]> = kept.into_iter().flatten().collect();
         self.state.pairs.rebuild(pairs);
         self.adjacency_stale = true;
-        self.witness.clear();
+        self.pair_cache.clear();
         let mut triples: Vec<(u32, u32, u32)> = Vec::new();
         let mut tmp = Vec::new();
         for (w, wall) in self.walls.iter().enumerate() {
@@ -829,11 +829,11 @@ impl World {
                     let (i, j) = (i as usize, j as usize);
                     let (scr, buf) = scratch;
                     buf.clear();
-                    let mut witness = self.witness.get(p).copied().unwrap_or(NO_WITNESS);
+                    let mut cache = self.pair_cache.get(p).copied().unwrap_or_default();
                     if b.active[i] && b.active[j] {
-                        self.pair_contacts_witnessed(i, j, &mut witness, scr, buf);
+                        self.pair_contacts_cached(i, j, &mut cache, scr, buf);
                     }
-                    out.witness.push(witness);
+                    out.pair_cache.push(cache);
                     if buf.is_empty() {
                         out.lens.push(0);
                         out.forces.push(PairForce::default());
@@ -1001,9 +1001,9 @@ impl World {
                     .for_each(gather),
             }
         }
-        self.witness.clear();
+        self.pair_cache.clear();
         for ch in &chunks {
-            self.witness.extend_from_slice(&ch.witness);
+            self.pair_cache.extend_from_slice(&ch.pair_cache);
         }
         // The new histories and ranges, chunk by chunk into disjoint slices of the reused
         // buffers (resized, not cleared: only a length change writes).
