@@ -533,7 +533,7 @@ fn contacts_in<const TET: bool>(
     if let Some(codes) = features {
         *codes = new_codes;
     }
-    edge_pairs(
+    edge_pairs::<TET>(
         ca,
         r_a,
         cb,
@@ -551,7 +551,7 @@ fn contacts_in<const TET: bool>(
 /// The edge-edge contacts of [`contacts_in`], given each vertex's beyond-range masks.
 #[allow(clippy::too_many_arguments)]
 #[inline(never)]
-fn edge_pairs(
+fn edge_pairs<const TET: bool>(
     ca: &PosedCore<'_>,
     r_a: f64,
     cb: &PosedCore<'_>,
@@ -563,6 +563,11 @@ fn edge_pairs(
     normal_dot_a: &mut Vec<f64>,
     out: &mut Vec<FeatureContact>,
 ) {
+    // Two tetrahedra: the lengths are known (and the loops unrolled) past this check.
+    let tet = |c: &PosedCore<'_>| c.as_tetrahedron().is_some();
+    if TET && !(tet(ca) && tet(cb) && beyond_a.len() == 4 && beyond_b.len() == 4) {
+        return;
+    }
     let range = r_a + r_b;
     let (fa, fb) = (ca.normals.len(), cb.normals.len());
     // Edge pairs. An edge with both ends beyond range of one face plane of the other core

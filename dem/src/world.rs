@@ -754,9 +754,25 @@ impl World {
             }
         };
         let pairs: Vec<[u32; 2]> = kept.into_iter().flatten().collect();
+        // The narrow-phase caches of pairs in both lists carry over (each use re-checks a
+        // cache, so any cache is safe; a kept one saves the searches of a fresh pair).
+        let old = (&self.state.pairs.pairs, &self.pair_cache);
+        let mut k = 0usize;
+        let carried: Vec<PairCache> = pairs
+            .iter()
+            .map(|p| {
+                while k < old.0.len() && old.0[k] < *p {
+                    k += 1;
+                }
+                match old.1.get(k) {
+                    Some(c) if old.0[k] == *p => *c,
+                    _ => PairCache::default(),
+                }
+            })
+            .collect();
         self.state.pairs.rebuild(pairs);
         self.adjacency_stale = true;
-        self.pair_cache.clear();
+        self.pair_cache = carried;
         let mut triples: Vec<(u32, u32, u32)> = Vec::new();
         let mut tmp = Vec::new();
         for (w, wall) in self.walls.iter().enumerate() {
