@@ -197,13 +197,28 @@ impl ContactLaw {
         xi: DVec3,
         dt: f64,
     ) -> (DVec3, DVec3) {
+        let per_k = damping_coefficient(self.damping_ratio, m_eff_kg, 1.0, k_pair);
+        self.force_scaled(c, per_k, self.tangential_ratio.sqrt(), xi, dt)
+    }
+
+    /// [`ContactLaw::force`] with the pair's constants hoisted: `damping_per_stiffness`
+    /// = [`damping_coefficient`] per unit k_i (2 ζ √m* / √Σk), `sqrt_kappa` = √κ.
+    #[inline]
+    pub fn force_scaled(
+        &self,
+        c: &ContactKinematics,
+        damping_per_stiffness: f64,
+        sqrt_kappa: f64,
+        xi: DVec3,
+        dt: f64,
+    ) -> (DVec3, DVec3) {
         let (fe, k_n) = hertz_normal(c.overlap_m, c.r_star_m, self.effective_modulus_pa);
-        let c_n = damping_coefficient(self.damping_ratio, m_eff_kg, k_n, k_pair);
+        let c_n = damping_per_stiffness * k_n;
         let v_n = c.relative_velocity.dot(c.normal);
         let f_n = normal_force(fe, c_n, v_n);
         let v_t = c.relative_velocity - c.normal * v_n;
         let k_t = self.tangential_ratio * k_n;
-        let c_t = self.tangential_ratio.sqrt() * c_n;
+        let c_t = sqrt_kappa * c_n;
         let (xi, f_t) = tangential_force(xi, c.normal, v_t, dt, k_t, c_t, self.friction * f_n);
         (c.normal * f_n + f_t, xi)
     }

@@ -57,6 +57,8 @@ pub fn resolve_pair(
         .map(|c| law.normal_stiffness(c.overlap, c.r_star))
         .sum();
     let mut out = PairForce::default();
+    let per_k = crate::law::damping_coefficient(law.damping_ratio, m_eff_kg, 1.0, k_pair);
+    let sqrt_kappa = law.tangential_ratio.sqrt();
     for c in contacts {
         let kin = ContactKinematics {
             overlap_m: c.overlap,
@@ -64,7 +66,7 @@ pub fn resolve_pair(
             normal: c.normal,
             relative_velocity: b.velocity_at(c.point) - a.velocity_at(c.point),
         };
-        let (f, xi) = law.force(&kin, k_pair, m_eff_kg, lookup(old, c.key), dt);
+        let (f, xi) = law.force_scaled(&kin, per_k, sqrt_kappa, lookup(old, c.key), dt);
         new_history.push(HistoryEntry {
             key: c.key,
             tangential: xi,

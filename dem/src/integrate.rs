@@ -28,31 +28,36 @@ pub fn sin_cos_small(x: f64) -> (f64, f64) {
     }
 }
 
-/// One exact sub-rotation about body axis `k` for time `h`.
+/// One exact sub-rotation about body axis `K` for time `h`.
 #[inline]
-fn rotate_about_axis(q: &mut DQuat, l: &mut DVec3, inertia: DVec3, k: usize, h: f64) {
-    let phi = l[k] / inertia[k] * h;
+fn rotate_about_axis<const K: usize>(q: &mut DQuat, l: &mut DVec3, inertia: DVec3, h: f64) {
+    let phi = l[K] / inertia[K] * h;
     // Half-angle sine and cosine for the quaternion; the full angle's from them.
     let (sh, ch) = sin_cos_small(0.5 * phi);
     let (s, c) = (2.0 * sh * ch, 1.0 - 2.0 * sh * sh);
-    let (i, j) = ((k + 1) % 3, (k + 2) % 3);
+    let (i, j) = ((K + 1) % 3, (K + 2) % 3);
     // L_b ← R_k(−φ) L_b.
     let (li, lj) = (l[i], l[j]);
     l[i] = c * li + s * lj;
     l[j] = -s * li + c * lj;
-    let mut axis = DVec3::ZERO;
-    axis[k] = sh;
-    *q *= DQuat::from_xyzw(axis.x, axis.y, axis.z, ch);
+    // q ← q ⊗ (sh e_K + ch), the Hamilton product written out for the one nonzero
+    // vector component.
+    let v = [q.x, q.y, q.z];
+    let mut out = [0.0; 3];
+    out[K] = q.w * sh + v[K] * ch;
+    out[i] = v[i] * ch + v[j] * sh;
+    out[j] = v[j] * ch - v[i] * sh;
+    *q = DQuat::from_xyzw(out[0], out[1], out[2], q.w * ch - v[K] * sh);
 }
 
 /// Free rotation of a body with principal inertia `inertia` over `dt` (see module docs).
 #[inline]
 pub fn free_rotation(q: &mut DQuat, l_body: &mut DVec3, inertia: DVec3, dt: f64) {
-    rotate_about_axis(q, l_body, inertia, 0, 0.5 * dt);
-    rotate_about_axis(q, l_body, inertia, 1, 0.5 * dt);
-    rotate_about_axis(q, l_body, inertia, 2, dt);
-    rotate_about_axis(q, l_body, inertia, 1, 0.5 * dt);
-    rotate_about_axis(q, l_body, inertia, 0, 0.5 * dt);
+    rotate_about_axis::<0>(q, l_body, inertia, 0.5 * dt);
+    rotate_about_axis::<1>(q, l_body, inertia, 0.5 * dt);
+    rotate_about_axis::<2>(q, l_body, inertia, dt);
+    rotate_about_axis::<1>(q, l_body, inertia, 0.5 * dt);
+    rotate_about_axis::<0>(q, l_body, inertia, 0.5 * dt);
     *q = q.normalize();
 }
 
