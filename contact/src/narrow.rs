@@ -102,7 +102,7 @@ struct NarrowWork {
 #[inline]
 fn beyond_masks(plane: &[f64], n_points: usize, n_faces: usize, range: f64, out: &mut Vec<u64>) {
     // Resized and written in place: small extends cost more than their work here.
-    out.resize(n_points, 0);
+    set_len(out, n_points, 0);
     if n_faces == 0 {
         out.fill(0);
         return;
@@ -127,6 +127,14 @@ struct NearEdge {
     start: DVec3,
     dir: DVec3,
     len2: f64,
+}
+
+/// `v.resize(n, fill)`, with the (usual) case of an unchanged length kept inline.
+#[inline(always)]
+pub(crate) fn set_len<T: Clone>(v: &mut Vec<T>, n: usize, fill: T) {
+    if v.len() != n {
+        v.resize(n, fill);
+    }
 }
 
 /// Effective radius of a vertex contact: the vertex's own dilation sphere, or the other
@@ -483,8 +491,8 @@ fn contacts_in<const TET: bool>(
         found
     };
     // Vertices of a against b's core.
-    feat_a.clear();
-    feat_a.resize(na, None);
+    set_len(feat_a, na, None);
+    feat_a.fill(None);
     for i in 0..na {
         // A vertex beyond one face plane by the range cannot touch.
         if beyond_a[i] != 0 {
@@ -599,13 +607,13 @@ fn edge_pairs<const TET: bool>(
     // (n · d̂_b) for its adjacent face normals n, and likewise for edge b, so the cone
     // test's four values are σ |d_a||d_b|/|w| times the `gauss` values, σ = ±1 the side
     // of b along w. A pair whose values allow neither sign cannot pass it.
-    normal_dot_b.resize(fa * m, 0.0);
+    set_len(normal_dot_b, fa * m, 0.0);
     for (row, n) in normal_dot_b.chunks_exact_mut(m).zip(ca.normals) {
         for (o, e) in row.iter_mut().zip(near_b.iter()) {
             *o = n.dot(e.dir) * e.inv_len;
         }
     }
-    normal_dot_a.resize(fb, 0.0);
+    set_len(normal_dot_a, fb, 0.0);
     for (ea, edge_a) in ca.edges.iter().enumerate() {
         if far(beyond_a, edge_a.v[0], edge_a.v[1]) {
             continue;

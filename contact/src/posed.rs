@@ -335,7 +335,7 @@ impl<'a> PosedCore<'a> {
     #[inline(always)]
     pub fn plane_distances(&self, points: &[DVec3], out: &mut Vec<f64>) {
         let nf = self.normals.len();
-        out.resize(points.len() * nf, 0.0);
+        crate::narrow::set_len(out, points.len() * nf, 0.0);
         if nf == 0 {
             return;
         }
