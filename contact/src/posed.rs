@@ -220,6 +220,7 @@ impl PosedChunk {
         }
     }
 
+    #[inline]
     fn core(&self, k: usize) -> PosedCore<'_> {
         let ([v0, f0, s0, e0], [v1, f1, s1, e1]) = (self.starts[k], self.starts[k + 1]);
         let r = |a: u32, b: u32| a as usize..b as usize;
@@ -279,6 +280,7 @@ impl PosedCores {
     ///
     /// # Panics
     /// If `i` is not a laid-out body.
+    #[inline]
     pub fn core(&self, i: usize) -> PosedCore<'_> {
         self.chunks[i / POSED_CHUNK].core(i % POSED_CHUNK)
     }
