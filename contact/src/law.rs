@@ -151,16 +151,18 @@ pub fn tangential_force(
     c_t: f64,
     coulomb_limit: f64,
 ) -> (DVec3, DVec3) {
-    let old_len = xi.length();
+    let old_len2 = xi.length_squared();
     let mut xi = xi - normal * xi.dot(normal);
-    let proj_len = xi.length();
-    if proj_len > 0.0 {
-        xi *= old_len / proj_len;
+    let proj_len2 = xi.length_squared();
+    if proj_len2 > 0.0 {
+        xi *= (old_len2 / proj_len2).sqrt();
     }
     xi += v_t * dt;
     let mut f = -xi * k_t - v_t * c_t;
-    let f_len = f.length();
-    if f_len > coulomb_limit {
+    // Sticking (the common case) needs no square root.
+    let f_len2 = f.length_squared();
+    if f_len2 > coulomb_limit * coulomb_limit {
+        let f_len = f_len2.sqrt();
         f = if f_len > 0.0 {
             f * (coulomb_limit / f_len)
         } else {
