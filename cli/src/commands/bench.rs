@@ -20,6 +20,27 @@ pub struct BenchArgs {
     /// Steps timed per measurement.
     #[arg(long, default_value_t = 20)]
     pub steps: u64,
+    /// Measurements per bed and thread count; the fastest is reported (on a shared
+    /// machine the fastest is the one least disturbed by other work).
+    #[arg(long, default_value_t = 1)]
+    pub repeat: usize,
+}
+
+/// The fastest of `repeat` measurements of `steps` steps each.
+fn fastest(
+    bed: &mut World,
+    cpu: &mut CpuBackend,
+    steps: u64,
+    repeat: usize,
+) -> Result<scenes::Throughput> {
+    let mut best: Option<scenes::Throughput> = None;
+    for _ in 0..repeat.max(1) {
+        let t = scenes::measure(bed, cpu, steps)?;
+        if best.is_none_or(|b| t.element_steps_per_s > b.element_steps_per_s) {
+            best = Some(t);
+        }
+    }
+    best.ok_or_else(|| anyhow::anyhow!("no measurement"))
 }
 
 fn report(name: &str, threads: usize, world: &World, t: &scenes::Throughput) {
@@ -56,11 +77,11 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         let mut cpu = CpuBackend::new(threads)?;
         let mut bed = scenes::tetrahedra_bed(args.cubes, 0.01)?;
         scenes::measure(&mut bed, &mut cpu, 2)?;
-        let t = scenes::measure(&mut bed, &mut cpu, args.steps)?;
+        let t = fastest(&mut bed, &mut cpu, args.steps, args.repeat)?;
         report("tetrahedra bed", cpu.threads(), &bed, &t);
         let mut bed = scenes::hull_bed(args.hulls, 0.03, 1)?;
         scenes::settle(&mut bed, &mut cpu, 0.1)?;
-        let t = scenes::measure(&mut bed, &mut cpu, 50 * args.steps)?;
+        let t = fastest(&mut bed, &mut cpu, 50 * args.steps, args.repeat)?;
         report("icosahedra bed", cpu.threads(), &bed, &t);
     }
     Ok(())
