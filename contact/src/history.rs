@@ -32,13 +32,9 @@ impl<P: Ord + Copy> PairHistory<P> {
     pub fn rebuild(&mut self, new_pairs: Vec<P>) {
         let mut ranges = Vec::with_capacity(new_pairs.len());
         let mut entries = Vec::with_capacity(self.entries.len());
-        let mut k = 0usize;
-        for p in &new_pairs {
-            while k < self.pairs.len() && self.pairs[k] < *p {
-                k += 1;
-            }
+        for k in matching_pairs(&self.pairs, &new_pairs) {
             let start = entries.len() as u32;
-            if k < self.pairs.len() && self.pairs[k] == *p {
+            if let Some(k) = k {
                 entries.extend_from_slice(self.history(k));
             }
             ranges.push([start, entries.len() as u32 - start]);
@@ -58,6 +54,22 @@ impl<P: Ord + Copy> PairHistory<P> {
     pub fn contact_count(&self) -> usize {
         self.entries.len()
     }
+}
+
+/// For each pair of `new_pairs` (sorted), its index in `old_pairs` (sorted) if there: the
+/// merge that carries per-pair data over a pair-list rebuild (histories here, the narrow
+/// phase's caches in the engine).
+pub fn matching_pairs<'a, P: Ord>(
+    old_pairs: &'a [P],
+    new_pairs: &'a [P],
+) -> impl Iterator<Item = Option<usize>> + 'a {
+    let mut k = 0usize;
+    new_pairs.iter().map(move |p| {
+        while k < old_pairs.len() && old_pairs[k] < *p {
+            k += 1;
+        }
+        (k < old_pairs.len() && old_pairs[k] == *p).then_some(k)
+    })
 }
 
 /// The stored tangential displacement for `key` in one pair's sorted history (zero for a

@@ -67,7 +67,7 @@ mod shape;
 mod wall;
 
 pub use broad::{max_displacement, sphere_pairs, triangle_pairs};
-pub use history::{HistoryEntry, PairHistory, lookup};
+pub use history::{HistoryEntry, PairHistory, lookup, matching_pairs};
 pub use law::{
     ContactKinematics, ContactLaw, ContactParams, Material, damping_coefficient,
     damping_ratio_for_restitution, hertz_normal, normal_force, restitution_of_damping_ratio,

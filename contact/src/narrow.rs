@@ -144,6 +144,28 @@ pub(crate) fn vertex_r_star(r_vertex: f64, r_other: f64) -> f64 {
     if r_vertex > 0.0 { r_vertex } else { r_other }
 }
 
+/// The contact of a vertex (of either body) with the other core: `on_a` the closest-point
+/// pair's end on a's core, `normal` from a to b, `distance` between the cores.
+#[inline(always)]
+fn vertex_contact(
+    key: u64,
+    on_a: DVec3,
+    normal: DVec3,
+    distance: f64,
+    (r_a, range): (f64, f64),
+    r_star: f64,
+) -> FeatureContact {
+    let overlap = range - distance;
+    FeatureContact {
+        key,
+        point: on_a + normal * (r_a - 0.5 * overlap),
+        normal,
+        core_distance: distance,
+        overlap,
+        r_star,
+    }
+}
+
 /// Interior closest points of two non-parallel segments: (s, t, p on 1, q on 2).
 #[inline]
 pub(crate) fn segment_interior(
@@ -502,16 +524,16 @@ fn contacts_in<const TET: bool>(
         let pa = ca.vertices[i];
         if let Some(c) = closest(cb, pa, pl, i) {
             feat_a[i] = Some(c.feature);
-            let normal = -c.normal;
-            let overlap = range - c.distance;
-            out.push(FeatureContact {
-                key: feature_key(KIND_VERTEX_A, i as u32, 0),
-                point: pa + normal * (r_a - 0.5 * overlap),
-                normal,
-                core_distance: c.distance,
-                overlap,
-                r_star: vertex_r_star(r_a, r_b),
-            });
+            let key = feature_key(KIND_VERTEX_A, i as u32, 0);
+            let r_star = vertex_r_star(r_a, r_b);
+            out.push(vertex_contact(
+                key,
+                pa,
+                -c.normal,
+                c.distance,
+                (r_a, range),
+                r_star,
+            ));
         }
     }
     // Vertices of b against a's core.
@@ -526,16 +548,16 @@ fn contacts_in<const TET: bool>(
             {
                 continue;
             }
-            let normal = c.normal;
-            let overlap = range - c.distance;
-            out.push(FeatureContact {
-                key: feature_key(KIND_VERTEX_B, j as u32, 0),
-                point: c.point + normal * (r_a - 0.5 * overlap),
-                normal,
-                core_distance: c.distance,
-                overlap,
-                r_star: vertex_r_star(r_b, r_a),
-            });
+            let key = feature_key(KIND_VERTEX_B, j as u32, 0);
+            let r_star = vertex_r_star(r_b, r_a);
+            out.push(vertex_contact(
+                key,
+                c.point,
+                c.normal,
+                c.distance,
+                (r_a, range),
+                r_star,
+            ));
         }
     }
     if let Some(codes) = features {

@@ -5,8 +5,8 @@ use glam::{DQuat, DVec3};
 use krossa_contact::{
     ContactLaw, ContactParams, ConvexShape, FeatureContact, HistoryEntry, Material, NarrowScratch,
     PairCache, PairForce, PairHistory, PosedCores, PosedWall, RigidMotion, WallContact,
-    WallScratch, max_displacement, posed_contacts, posed_contacts_cached, resolve_pair,
-    sphere_pairs, triangle_pairs, wall_contacts,
+    WallScratch, matching_pairs, max_displacement, posed_contacts, posed_contacts_cached,
+    resolve_pair, sphere_pairs, triangle_pairs, wall_contacts,
 };
 use krossa_fracture::{BodyStates, BondSet, BondedRock, BreakableRock, ElementFrame, SpringLaw};
 use krossa_geometry::TetMesh;
@@ -756,18 +756,10 @@ impl World {
         let pairs: Vec<[u32; 2]> = kept.into_iter().flatten().collect();
         // The narrow-phase caches of pairs in both lists carry over (each use re-checks a
         // cache, so any cache is safe; a kept one saves the searches of a fresh pair).
-        let old = (&self.state.pairs.pairs, &self.pair_cache);
-        let mut k = 0usize;
-        let carried: Vec<PairCache> = pairs
-            .iter()
-            .map(|p| {
-                while k < old.0.len() && old.0[k] < *p {
-                    k += 1;
-                }
-                match old.1.get(k) {
-                    Some(c) if old.0[k] == *p => *c,
-                    _ => PairCache::default(),
-                }
+        let carried: Vec<PairCache> = matching_pairs(&self.state.pairs.pairs, &pairs)
+            .map(|k| {
+                k.and_then(|k| self.pair_cache.get(k).copied())
+                    .unwrap_or_default()
             })
             .collect();
         self.state.pairs.rebuild(pairs);
