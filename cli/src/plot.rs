@@ -515,3 +515,100 @@ mod tests {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
+
+/// Filled polygons on equal-scale axes (a picture of a section: e.g. the elements of a
+/// Brazilian disc coloured by fragment), drawn in the order given (painter's order).
+#[derive(Debug, Clone)]
+pub struct PolygonMap {
+    /// Caption.
+    pub title: String,
+    /// X axis label (with unit).
+    pub x_label: String,
+    /// Y axis label (with unit).
+    pub y_label: String,
+    /// `(outline, fill)` per polygon, drawn in order.
+    pub polygons: Vec<(Vec<(f64, f64)>, RGBColor)>,
+    /// Legend entries `(colour, text)`.
+    pub legend: Vec<(RGBColor, String)>,
+}
+
+impl Plot for PolygonMap {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        let (mut x0, mut x1) = bounds(
+            self.polygons.iter().flat_map(|p| p.0.iter().map(|q| q.0)),
+            false,
+        );
+        let (mut y0, mut y1) = bounds(
+            self.polygons.iter().flat_map(|p| p.0.iter().map(|q| q.1)),
+            false,
+        );
+        // Equal scale: widen the narrower range to the plot area's aspect (about 1.9:1
+        // after the labels and the legend).
+        let aspect = 1.75;
+        let (w, h) = (x1 - x0, y1 - y0);
+        if w < aspect * h {
+            let pad = 0.5 * (aspect * h - w);
+            x0 -= pad;
+            x1 += pad;
+        } else {
+            let pad = 0.5 * (w / aspect - h);
+            y0 -= pad;
+            y1 += pad;
+        }
+        let mut chart = ChartBuilder::on(root)
+            .caption(&self.title, ("sans-serif", 26))
+            .margin(20)
+            .x_label_area_size(50)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|e| anyhow!("{e}"))?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc(&self.x_label)
+            .y_desc(&self.y_label)
+            .label_style(("sans-serif", 18))
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+        for (outline, colour) in &self.polygons {
+            chart
+                .draw_series(std::iter::once(Polygon::new(
+                    outline.clone(),
+                    colour.filled(),
+                )))
+                .map_err(|e| anyhow!("{e}"))?;
+            let mut closed = outline.clone();
+            if let Some(&first) = outline.first() {
+                closed.push(first);
+            }
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    closed,
+                    WHITE.mix(0.6).stroke_width(1),
+                )))
+                .map_err(|e| anyhow!("{e}"))?;
+        }
+        for (colour, text) in &self.legend {
+            let c = *colour;
+            chart
+                .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+                .map_err(|e| anyhow!("{e}"))?
+                .label(text.as_str())
+                .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 16, y + 6)], c.filled()));
+        }
+        if !self.legend.is_empty() {
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 18))
+                .position(SeriesLabelPosition::UpperRight)
+                .draw()
+                .map_err(|e| anyhow!("{e}"))?;
+        }
+        Ok(())
+    }
+}

@@ -17,6 +17,15 @@ pub enum WallMotion {
         /// Velocity (m/s).
         velocity_m_s: DVec3,
     },
+    /// Translation whose speed rises linearly from 0 to `velocity_m_s` over `ramp_s`, then
+    /// stays: displacement `v t²/(2 t_r)` during the ramp, `v (t − t_r/2)` after it (a
+    /// loading platen that starts in contact without an impact).
+    RampedTranslation {
+        /// Velocity after the ramp (m/s).
+        velocity_m_s: DVec3,
+        /// Ramp duration (s, ≥ 0; 0 is [`WallMotion::Translation`]).
+        ramp_s: f64,
+    },
     /// Uniform rotation about a fixed axis.
     Rotation {
         /// A point of the axis (m).
@@ -61,6 +70,23 @@ impl WallMotion {
                 velocity_m_s,
                 DVec3::ZERO,
             ),
+            WallMotion::RampedTranslation {
+                velocity_m_s,
+                ramp_s,
+            } => {
+                let (displacement, speed) = if t < ramp_s {
+                    (0.5 * t * t / ramp_s, t / ramp_s)
+                } else {
+                    (t - 0.5 * ramp_s, 1.0)
+                };
+                (
+                    DVec3::ZERO,
+                    velocity_m_s * displacement,
+                    DQuat::IDENTITY,
+                    velocity_m_s * speed,
+                    DVec3::ZERO,
+                )
+            }
             WallMotion::Rotation {
                 axis_point_m,
                 axis,

@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use crate::DemError;
 use crate::body::BodyInit;
 use crate::integrate::{angular_velocity, free_rotation, kick, rotational_energy};
-use crate::wall::{Wall, WallWear, check_wear_coefficient};
+use crate::wall::{Wall, WallMotion, WallWear, check_wear_coefficient};
 
 /// Simulation settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -310,6 +310,14 @@ impl World {
             }
             check_wear_coefficient(&w.name, w.wear_coefficient_per_pa)
                 .map_err(DemError::InvalidConfig)?;
+            if let WallMotion::RampedTranslation { ramp_s, .. } = w.motion
+                && !(ramp_s.is_finite() && ramp_s >= 0.0)
+            {
+                return Err(DemError::InvalidConfig(format!(
+                    "wall `{}`: ramp_s must be a finite value >= 0, got {ramp_s}",
+                    w.name
+                )));
+            }
         }
         let nw = walls.len();
         let mut world = Self {

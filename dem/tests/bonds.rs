@@ -86,7 +86,7 @@ fn bonded_rock_flies_rigidly() {
     let (p1, l1) = total_momentum(&w);
     let totals = w.bonds().unwrap().totals();
     assert_eq!(
-        (totals.onsets, totals.snap_backs, totals.broken_faces),
+        (totals.onsets, totals.damage_breaks, totals.broken_faces),
         (0, 0, 0)
     );
     assert_eq!(w.contact_counts().0, 0);

@@ -27,7 +27,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{FractureError, Result};
-use crate::law::{SpringEvent, SpringPhase, SpringState, node_spring_response};
+use crate::law::{OnsetMode, SpringEvent, SpringPhase, SpringState, node_spring_response};
 use crate::material::SpringLaw;
 
 /// Below this many faces the force routine runs on the calling thread.
@@ -90,11 +90,11 @@ pub struct BodyStates<'a> {
 /// What one call of [`BondSet::accumulate`] did.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct BondStepReport {
-    /// Springs that reached onset and began softening.
+    /// Springs that reached onset and began softening (every criterion).
     pub onsets: u32,
-    /// Springs broken at onset (snap-back, `δ_f ≤ δ_0`).
-    pub snap_backs: u32,
-    /// Springs broken by reaching `D_break` (snap-backs not included).
+    /// Of those, the onsets set by the energy cap ([`OnsetMode::EnergyCap`]).
+    pub energy_cap_onsets: u32,
+    /// Springs broken by reaching `D_break`.
     pub damage_breaks: u32,
     /// Faces whose last spring broke in this call, ascending.
     pub broken_faces: Vec<u32>,
@@ -105,11 +105,15 @@ pub struct BondStepReport {
 /// Running totals since set-up.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct BondTotals {
-    /// Springs that began softening.
+    /// Springs that began softening (every criterion).
     pub onsets: u64,
-    /// Springs broken at onset (snap-back).
-    pub snap_backs: u64,
-    /// Springs broken by damage.
+    /// Onsets by the tension cut-off ([`OnsetMode::Tension`]).
+    pub tension_onsets: u64,
+    /// Onsets by Mohr-Coulomb shear ([`OnsetMode::Shear`]).
+    pub shear_onsets: u64,
+    /// Onsets by the energy cap ([`OnsetMode::EnergyCap`]).
+    pub energy_cap_onsets: u64,
+    /// Springs broken by damage (every broken spring: there is no other way to break).
     pub damage_breaks: u64,
     /// Face bonds broken.
     pub broken_faces: u64,
@@ -122,7 +126,7 @@ struct FaceOut {
     force_b: DVec3,
     torque_b: DVec3,
     energy_j: f64,
-    events: [SpringEvent; 3],
+    events: [(SpringEvent, OnsetMode); 3],
 }
 
 /// All face bonds of a set of rocks, with their damage state.
@@ -444,13 +448,18 @@ impl BondSet {
             forces_n[b] += out.force_b;
             torques_n_m[b] += out.torque_b;
             report.elastic_energy_j += out.energy_j;
-            for e in out.events {
-                match e {
-                    SpringEvent::None => {}
-                    SpringEvent::Onset => report.onsets += 1,
-                    SpringEvent::SnapBack => report.snap_backs += 1,
-                    SpringEvent::Broken => report.damage_breaks += 1,
+            for (event, onset) in out.events {
+                match onset {
+                    OnsetMode::None => {}
+                    OnsetMode::Tension => self.totals.tension_onsets += 1,
+                    OnsetMode::Shear => self.totals.shear_onsets += 1,
+                    OnsetMode::EnergyCap => {
+                        self.totals.energy_cap_onsets += 1;
+                        report.energy_cap_onsets += 1;
+                    }
                 }
+                report.onsets += u32::from(onset != OnsetMode::None);
+                report.damage_breaks += u32::from(event == SpringEvent::Broken);
             }
             if !self.face_broken[f]
                 && self.springs[f]
@@ -462,7 +471,6 @@ impl BondSet {
             }
         }
         self.totals.onsets += u64::from(report.onsets);
-        self.totals.snap_backs += u64::from(report.snap_backs);
         self.totals.damage_breaks += u64::from(report.damage_breaks);
         self.totals.broken_faces += report.broken_faces.len() as u64;
         Ok(report)
@@ -498,8 +506,8 @@ fn face_response(
         let u_n = u.dot(n);
         let v_n = vrel.dot(n);
         let resp = node_spring_response(law, spring, u_n, u - n * u_n, v_n, vrel - n * v_n);
-        out.events[k] = resp.event;
-        if resp.event == SpringEvent::SnapBack || resp.event == SpringEvent::Broken {
+        out.events[k] = (resp.event, resp.onset);
+        if resp.event == SpringEvent::Broken {
             continue;
         }
         let force = (n * resp.t_n_pa + resp.t_s_pa) * face.node_area_m2;

@@ -9,7 +9,9 @@
 //!   record `δ_0 = sqrt(⟨u_n⟩² + |u_s|²)`, `T_0 = (K_n⟨u_n⟩² + K_s|u_s|²) / δ_0` and the
 //!   mixity `G_s/G_T = K_s|u_s|² / (K_n⟨u_n⟩² + K_s|u_s|²)`;
 //! - B-K: `G_c = G_Ic + (G_IIc − G_Ic)(G_s/G_T)^η`; final opening `δ_f = 2 G_c / T_0`;
-//! - snap-back: `δ_f ≤ δ_0` → broken at onset (counted by the caller);
+//! - **energy cap** (no snap-back): onset is also reached when the elastic energy per area
+//!   `W = ½(K_n⟨u_n⟩² + K_s|u_s|²)` reaches `G_c(m)/ρ` at the current mixity `m`, with
+//!   `ρ = min_softening_ratio ≥ 1`; so `W_0 ≤ G_c/ρ` and `δ_f = 2G_c/T_0 ≥ ρ δ_0` always;
 //! - softening: `D = δ_f(δ_max − δ_0) / (δ_max(δ_f − δ_0))`, clamped to `[0, 1]`, never
 //!   decreasing; `t = (1 − D) K u` (secant), except a closing normal part `u_n < 0`, which
 //!   keeps `K_n u_n`; no damping once softening has begun ("damping while intact");
@@ -23,6 +25,23 @@
 //! onset exceeds `G_c`" (the snap-back statement of PHYSICS.md) true. Proof: along a
 //! proportional path `(1 − D) δ = δ_0 (δ_f − δ)/(δ_f − δ_0)` is linear in δ, so the work is
 //! `K_eff · δ_0 δ_f / 2 = T_0 δ_f / 2 = G_c` with `K_eff δ_0 = T_0`.
+//!
+//! **Why the energy cap (replacing "snap-back: break at onset").** With the stiffness
+//! `K = E_b/(2 r_d)` of a 1 mm core gap, a spring whose onset traction exceeds
+//! `√(2 G_c K)` (10.2 MPa in mode I, 21.2 MPa in mode II for Table 1 at r_d = 0.5 mm) would
+//! store more elastic energy at onset than it may dissipate, `½T_0δ_0 > G_c`: no softening
+//! branch exists (`δ_f ≤ δ_0`). Breaking such a spring at onset removes `½T_0δ_0` (1.7 kJ/m²
+//! in pure shear for Table 1, twice G_IIc) in one step, and the sudden loss of its force
+//! drives the dynamic, brittle cascade that made the Brazilian strength *fall* as σ̄ rose.
+//! The cap is the crack-band remedy (Bažant & Oh, Matériaux et Constructions 16 (1983)
+//! 155–177: where the element is too large for the material's characteristic length, the
+//! strength is reduced so that the energy dissipated stays `G_c`): the onset traction is
+//! reduced to `√(2 G_c K / ρ)` where the strength criterion would come later. Every spring
+//! then softens over `δ_f/δ_0 ≥ ρ` and dissipates exactly `G_c` (work to separation = `G_c`
+//! in every mode, B-K in mixed mode). The onset is labelled by its cause
+//! ([`OnsetMode`]): tension cut-off, Mohr-Coulomb shear, or the energy cap, so a user sees
+//! how many springs the cap governs. The first step past the cap overshoots by at most one
+//! displacement increment; `δ_f = max(2G_c/T_0, ρ δ_0)` keeps the law well defined there.
 //!
 //! **Energy left at the break.** A spring breaking at `D_break < 1` still carries
 //! `T ≈ (1 − D_break)(δ_f/δ_0) T_0`, so it releases `G_c` less roughly `((1 − D_break)δ_f/δ_0)² G_c`
@@ -67,11 +86,14 @@ pub struct SpringState {
     pub traction_0_pa: f64,
     /// Mixed-mode toughness G_c from the mixity at onset, J/m² (0 until onset).
     pub g_c_j_m2: f64,
+    /// The criterion that started softening ([`OnsetMode::None`] until onset).
+    #[serde(default)]
+    pub onset: OnsetMode,
 }
 
 impl SpringState {
     /// The state as the WGSL `SpringState` struct of `law.wgsl` (8 × 32-bit words: the
-    /// phase as u32, then the f32 fields in declaration order, one padding word).
+    /// phase as u32, then the f32 fields in declaration order, the onset mode as u32).
     pub fn to_wgsl_words(&self) -> [u32; 8] {
         [
             self.phase as u32,
@@ -81,7 +103,7 @@ impl SpringState {
             (self.delta_max_m as f32).to_bits(),
             (self.traction_0_pa as f32).to_bits(),
             (self.g_c_j_m2 as f32).to_bits(),
-            0,
+            self.onset as u32,
         ]
     }
 
@@ -100,6 +122,7 @@ impl SpringState {
             delta_max_m: f(4),
             traction_0_pa: f(5),
             g_c_j_m2: f(6),
+            onset: OnsetMode::from_word(w[7]),
         }
     }
 }
@@ -113,10 +136,48 @@ pub enum SpringEvent {
     None = 0,
     /// The onset criterion was met; softening began.
     Onset = 1,
-    /// The onset criterion was met with `δ_f ≤ δ_0`: broken at onset.
-    SnapBack = 2,
-    /// The damage reached `D_break`: broken.
+    /// The damage reached `D_break`: broken (possibly in the same evaluation as the onset,
+    /// which [`SpringResponse::onset`] then reports).
     Broken = 3,
+}
+
+/// Which criterion started a spring's softening.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash, Serialize, Deserialize)]
+#[repr(u32)]
+pub enum OnsetMode {
+    /// No onset (yet).
+    #[default]
+    None = 0,
+    /// Tension cut-off `t_n ≥ σ̄`.
+    Tension = 1,
+    /// Mohr-Coulomb shear `|t_s| ≥ C − μ_b t_n`.
+    Shear = 2,
+    /// The energy cap `W ≥ G_c(m)/ρ` (reached before the strength criterion).
+    EnergyCap = 3,
+}
+
+impl OnsetMode {
+    /// Every mode that is an onset, in declaration order.
+    pub const ONSETS: [OnsetMode; 3] = [OnsetMode::Tension, OnsetMode::Shear, OnsetMode::EnergyCap];
+
+    /// A short snake-case name (for tables and JSON keys).
+    pub fn name(self) -> &'static str {
+        match self {
+            OnsetMode::None => "none",
+            OnsetMode::Tension => "tension",
+            OnsetMode::Shear => "shear",
+            OnsetMode::EnergyCap => "energy_cap",
+        }
+    }
+
+    fn from_word(w: u32) -> Self {
+        match w {
+            1 => OnsetMode::Tension,
+            2 => OnsetMode::Shear,
+            3 => OnsetMode::EnergyCap,
+            _ => OnsetMode::None,
+        }
+    }
 }
 
 /// Tractions of one node spring (per unit area; times A_i they are the force on element
@@ -132,6 +193,8 @@ pub struct SpringResponse {
     pub energy_j_m2: f64,
     /// Phase change in this evaluation.
     pub event: SpringEvent,
+    /// The onset criterion met in this evaluation ([`OnsetMode::None`] if none was).
+    pub onset: OnsetMode,
 }
 
 /// Damage of a softening spring at largest opening `delta_max` (bilinear law, clamped).
@@ -161,6 +224,18 @@ pub fn onset_reached(law: &SpringLaw, t_n_pa: f64, t_s_mag_pa: f64) -> bool {
         || t_s_mag_pa >= law.cohesion_pa - law.internal_friction * t_n_pa
 }
 
+/// The energy cap: `W ρ ≥ G_c(m)` with `twice_w_n = K_n⟨u_n⟩²`, `twice_w_s = K_s|u_s|²`
+/// (twice the elastic energies per area). A cheap bound (`W ρ` below the smaller pure-mode
+/// toughness) decides most calls without the B-K power.
+#[inline]
+pub fn energy_cap_reached(law: &SpringLaw, twice_w_n: f64, twice_w_s: f64) -> bool {
+    let twice_w = twice_w_n + twice_w_s;
+    let w_rho = 0.5 * twice_w * law.min_softening_ratio;
+    w_rho >= law.g_ic_j_m2.min(law.g_iic_j_m2)
+        && twice_w > 0.0
+        && w_rho >= bk_toughness(law, twice_w_s / twice_w)
+}
+
 /// Evaluates one node spring and advances its state.
 ///
 /// `u_n`, `u_s`: relative displacement of `b`'s material point from `a`'s, normal part
@@ -184,9 +259,13 @@ pub fn node_spring_response(
     let us2 = u_s.length_squared();
     let delta = (open * open + us2).sqrt();
     let mut event = SpringEvent::None;
+    let mut onset_now = OnsetMode::None;
     if state.phase == SpringPhase::Intact {
         let t_n = k_n * u_n;
-        let onset = delta > 0.0 && onset_reached(law, t_n, k_s * us2.sqrt());
+        let w_n = k_n * open * open;
+        let w_s = k_s * us2;
+        let capped = energy_cap_reached(law, w_n, w_s);
+        let onset = delta > 0.0 && (capped || onset_reached(law, t_n, k_s * us2.sqrt()));
         if !onset {
             let beta = law.damping_beta_s;
             return SpringResponse {
@@ -194,27 +273,27 @@ pub fn node_spring_response(
                 t_s_pa: u_s * k_s + v_s * (beta * k_s),
                 energy_j_m2: 0.5 * (k_n * u_n * u_n + k_s * us2),
                 event,
+                onset: OnsetMode::None,
             };
         }
-        let w_n = k_n * open * open;
-        let w_s = k_s * us2;
         let w_t = w_n + w_s;
         let t_0 = w_t / delta;
         let g_c = bk_toughness(law, w_s / w_t);
-        let delta_f = 2.0 * g_c / t_0;
+        // ≥ ρ δ_0 by the cap; the max only absorbs the overshoot of the step that crossed it.
+        let delta_f = (2.0 * g_c / t_0).max(law.min_softening_ratio * delta);
         state.delta_0_m = delta;
         state.delta_f_m = delta_f;
         state.delta_max_m = delta;
         state.traction_0_pa = t_0;
         state.g_c_j_m2 = g_c;
-        if delta_f <= delta {
-            state.phase = SpringPhase::Broken;
-            state.damage = 1.0;
-            return SpringResponse {
-                event: SpringEvent::SnapBack,
-                ..SpringResponse::default()
-            };
-        }
+        state.onset = if capped {
+            OnsetMode::EnergyCap
+        } else if t_n >= law.normal_strength_pa {
+            OnsetMode::Tension
+        } else {
+            OnsetMode::Shear
+        };
+        onset_now = state.onset;
         state.phase = SpringPhase::Softening;
         event = SpringEvent::Onset;
     }
@@ -229,6 +308,7 @@ pub fn node_spring_response(
         state.phase = SpringPhase::Broken;
         return SpringResponse {
             event: SpringEvent::Broken,
+            onset: onset_now,
             ..SpringResponse::default()
         };
     }
@@ -244,5 +324,6 @@ pub fn node_spring_response(
         t_s_pa: t_s,
         energy_j_m2: 0.5 * (t_n * u_n + t_s.dot(u_s)),
         event,
+        onset: onset_now,
     }
 }

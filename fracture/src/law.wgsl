@@ -12,8 +12,8 @@ struct SpringLaw {
     bk_eta: f32,
     damping_beta: f32,      // s
     d_break: f32,
+    min_softening_ratio: f32,
     _pad0: f32,
-    _pad1: f32,
 }
 
 struct SpringState {
@@ -24,7 +24,7 @@ struct SpringState {
     delta_max: f32,         // m
     traction_0: f32,        // Pa
     g_c: f32,               // J/m^2
-    _pad: f32,
+    onset: u32,             // ONSET_*
 }
 
 struct SpringResponse {
@@ -32,6 +32,7 @@ struct SpringResponse {
     t_n: f32,               // Pa
     energy: f32,            // J/m^2
     event: u32,
+    onset: u32,             // ONSET_* met in this evaluation
 }
 
 const PHASE_INTACT: u32 = 0u;
@@ -40,8 +41,12 @@ const PHASE_BROKEN: u32 = 2u;
 
 const EVENT_NONE: u32 = 0u;
 const EVENT_ONSET: u32 = 1u;
-const EVENT_SNAP_BACK: u32 = 2u;
 const EVENT_BROKEN: u32 = 3u;
+
+const ONSET_NONE: u32 = 0u;
+const ONSET_TENSION: u32 = 1u;
+const ONSET_SHEAR: u32 = 2u;
+const ONSET_ENERGY_CAP: u32 = 3u;
 
 fn bilinear_damage(delta_0: f32, delta_f: f32, delta_max: f32) -> f32 {
     if (delta_max >= delta_f) {
@@ -65,8 +70,16 @@ fn onset_reached(law: SpringLaw, t_n: f32, t_s_mag: f32) -> bool {
     return t_n >= law.normal_strength || t_s_mag >= law.cohesion - law.internal_friction * t_n;
 }
 
-fn zero_response(event: u32) -> SpringResponse {
-    return SpringResponse(vec3<f32>(0.0), 0.0, 0.0, event);
+fn energy_cap_reached(law: SpringLaw, twice_w_n: f32, twice_w_s: f32) -> bool {
+    let twice_w = twice_w_n + twice_w_s;
+    let w_rho = 0.5 * twice_w * law.min_softening_ratio;
+    return w_rho >= min(law.g_ic, law.g_iic)
+        && twice_w > 0.0
+        && w_rho >= bk_toughness(law, twice_w_s / twice_w);
+}
+
+fn zero_response(event: u32, onset: u32) -> SpringResponse {
+    return SpringResponse(vec3<f32>(0.0), 0.0, 0.0, event, onset);
 }
 
 fn node_spring_response(
@@ -78,7 +91,7 @@ fn node_spring_response(
     v_s: vec3<f32>,
 ) -> SpringResponse {
     if ((*state).phase == PHASE_BROKEN) {
-        return zero_response(EVENT_NONE);
+        return zero_response(EVENT_NONE, ONSET_NONE);
     }
     let k_n = law.k_n;
     let k_s = law.k_s;
@@ -86,9 +99,13 @@ fn node_spring_response(
     let us2 = dot(u_s, u_s);
     let delta = sqrt(open * open + us2);
     var event = EVENT_NONE;
+    var onset_now = ONSET_NONE;
     if ((*state).phase == PHASE_INTACT) {
         let t_n = k_n * u_n;
-        let onset = delta > 0.0 && onset_reached(law, t_n, k_s * sqrt(us2));
+        let w_n = k_n * open * open;
+        let w_s = k_s * us2;
+        let capped = energy_cap_reached(law, w_n, w_s);
+        let onset = delta > 0.0 && (capped || onset_reached(law, t_n, k_s * sqrt(us2)));
         if (!onset) {
             let beta = law.damping_beta;
             return SpringResponse(
@@ -96,24 +113,26 @@ fn node_spring_response(
                 t_n + beta * k_n * v_n,
                 0.5 * (k_n * u_n * u_n + k_s * us2),
                 EVENT_NONE,
+                ONSET_NONE,
             );
         }
-        let w_n = k_n * open * open;
-        let w_s = k_s * us2;
         let w_t = w_n + w_s;
         let t_0 = w_t / delta;
         let g_c = bk_toughness(law, w_s / w_t);
-        let delta_f = 2.0 * g_c / t_0;
+        let delta_f = max(2.0 * g_c / t_0, law.min_softening_ratio * delta);
         (*state).delta_0 = delta;
         (*state).delta_f = delta_f;
         (*state).delta_max = delta;
         (*state).traction_0 = t_0;
         (*state).g_c = g_c;
-        if (delta_f <= delta) {
-            (*state).phase = PHASE_BROKEN;
-            (*state).damage = 1.0;
-            return zero_response(EVENT_SNAP_BACK);
+        if (capped) {
+            (*state).onset = ONSET_ENERGY_CAP;
+        } else if (t_n >= law.normal_strength) {
+            (*state).onset = ONSET_TENSION;
+        } else {
+            (*state).onset = ONSET_SHEAR;
         }
+        onset_now = (*state).onset;
         (*state).phase = PHASE_SOFTENING;
         event = EVENT_ONSET;
     }
@@ -126,7 +145,7 @@ fn node_spring_response(
     }
     if ((*state).damage >= law.d_break) {
         (*state).phase = PHASE_BROKEN;
-        return zero_response(EVENT_BROKEN);
+        return zero_response(EVENT_BROKEN, onset_now);
     }
     let keep = 1.0 - (*state).damage;
     var t_n = keep * k_n * u_n;
@@ -134,5 +153,5 @@ fn node_spring_response(
         t_n = k_n * u_n;
     }
     let t_s = u_s * (keep * k_s);
-    return SpringResponse(t_s, t_n, 0.5 * (t_n * u_n + dot(t_s, u_s)), event);
+    return SpringResponse(t_s, t_n, 0.5 * (t_n * u_n + dot(t_s, u_s)), event, onset_now);
 }

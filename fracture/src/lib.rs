@@ -14,8 +14,13 @@
 //! `δ_0 = sqrt(⟨u_n⟩² + |u_s|²)`, traction `T_0` and the Benzeggagh-Kenane toughness
 //! `G_c = G_Ic + (G_IIc − G_Ic)(G_s/G_T)^η` fix the bilinear softening `δ_f = 2 G_c/T_0`,
 //! `D = δ_f(δ_max − δ_0)/(δ_max(δ_f − δ_0))`; tractions `(1 − D) K u` (secant), a closing
-//! normal part at full stiffness; snap-back (`δ_f ≤ δ_0`) breaks at onset and is counted;
-//! a spring breaks at `D ≥ D_break`. Work to separation per area = `G_c` exactly.
+//! normal part at full stiffness; a spring breaks at `D ≥ D_break`. Work to separation per
+//! area = `G_c` exactly, in every mode: an **energy cap** starts softening, at the latest,
+//! when the stored energy per area reaches `G_c/ρ` (`ρ = min_softening_ratio ≥ 1`), so no
+//! spring ever stores more than it may dissipate and none snaps back (`δ_f ≥ ρ δ_0`). With
+//! Table 1 at r_d = 0.5 mm the cap is `√(2 G_c K/ρ)`: 10.2 MPa in mode I and 21.2 MPa in
+//! mode II for ρ = 1 — the crack-band remedy for bonds too brittle for their length (the
+//! law's module docs give the reasoning). Each onset records its cause ([`OnsetMode`]).
 //!
 //! **Invariant:** damage never decreases; a broken spring carries no force.
 //!
@@ -68,10 +73,10 @@ pub use bonds::{
 pub use error::{FractureError, Result};
 pub use fragments::{Fragment, FragmentSize, FragmentTracker, PsdPoint, size_distribution};
 pub use law::{
-    SpringEvent, SpringPhase, SpringResponse, SpringState, bilinear_damage, bk_toughness,
-    node_spring_response, onset_reached,
+    OnsetMode, SpringEvent, SpringPhase, SpringResponse, SpringState, bilinear_damage,
+    bk_toughness, energy_cap_reached, node_spring_response, onset_reached,
 };
-pub use material::{BondMaterial, SpringLaw};
+pub use material::{BondMaterial, MIN_SOFTENING_RATIO_DEFAULT, SpringLaw};
 /// WGSL source of the node-spring law (`node_spring_response` and its helpers, the
 /// `SpringLaw` / `SpringState` / `SpringResponse` structs), for the GPU backend to prepend
 /// to its bond kernel. Layouts: [`SpringLaw::to_wgsl_f32`], [`SpringState::to_wgsl_words`].

@@ -5,6 +5,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{FractureError, Result};
 
+/// Default ρ of [`BondMaterial::min_softening_ratio`].
+pub const MIN_SOFTENING_RATIO_DEFAULT: f64 = 1.0;
+
 /// Material parameters of the face bonds, SI units, keys as in a scenario file.
 ///
 /// Missing keys take the paper's Table 1 value ([`BondMaterial::paper_table1`]); unknown
@@ -32,6 +35,11 @@ pub struct BondMaterial {
     pub shear_stiffness_ratio: f64,
     /// Damage at which a node spring breaks, in (0, 1].
     pub d_break: f64,
+    /// ρ ≥ 1: the smallest softening length δ_f/δ_0 a spring may have. A spring reaches
+    /// onset, at the latest, when its elastic energy per area reaches G_c/ρ (the energy
+    /// cap that replaces snap-back; see the law's docs): it never stores more than it may
+    /// dissipate.
+    pub min_softening_ratio: f64,
 }
 
 impl Default for BondMaterial {
@@ -43,7 +51,7 @@ impl Default for BondMaterial {
 impl BondMaterial {
     /// The paper's Table 1: σ̄ = 6 MPa, C = 30 MPa, μ_b = 0.3, G_Ic = 200 J/m²,
     /// G_IIc = 865 J/m², β = 1e-5 s, E_b = 0.26 GPa; η = 2, K_s/K_n = 1 and D_break = 0.99
-    /// (not given by the paper: PHYSICS.md defaults).
+    /// (not given by the paper: PHYSICS.md defaults); ρ = [`MIN_SOFTENING_RATIO_DEFAULT`].
     pub fn paper_table1() -> Self {
         Self {
             normal_strength_pa: 6.0e6,
@@ -56,6 +64,7 @@ impl BondMaterial {
             bond_modulus_pa: 0.26e9,
             shear_stiffness_ratio: 1.0,
             d_break: 0.99,
+            min_softening_ratio: MIN_SOFTENING_RATIO_DEFAULT,
         }
     }
 
@@ -95,6 +104,13 @@ impl BondMaterial {
                 });
             }
         }
+        if !(self.min_softening_ratio >= 1.0 && self.min_softening_ratio <= 100.0) {
+            return Err(FractureError::InvalidParameter {
+                key: "min_softening_ratio",
+                value: self.min_softening_ratio,
+                expected: "a value in [1, 100] (δ_f/δ_0: 1 lets a spring store all of G_c)",
+            });
+        }
         if !(self.d_break > 0.0 && self.d_break <= 1.0) {
             return Err(FractureError::InvalidParameter {
                 key: "d_break",
@@ -128,6 +144,7 @@ impl BondMaterial {
             bk_eta: self.bk_eta,
             damping_beta_s: self.damping_beta_s,
             d_break: self.d_break,
+            min_softening_ratio: self.min_softening_ratio,
         })
     }
 }
@@ -158,6 +175,8 @@ pub struct SpringLaw {
     pub damping_beta_s: f64,
     /// Break threshold D_break.
     pub d_break: f64,
+    /// Smallest softening length ratio δ_f/δ_0 (the energy cap), ≥ 1.
+    pub min_softening_ratio: f64,
 }
 
 impl SpringLaw {
@@ -168,7 +187,7 @@ impl SpringLaw {
     }
 
     /// The record as the WGSL `SpringLaw` struct of `law.wgsl` (12 × f32, 48 bytes, field
-    /// order as here, two padding zeros at the end).
+    /// order as here, one padding zero at the end).
     pub fn to_wgsl_f32(&self) -> [f32; 12] {
         [
             self.k_n_pa_m as f32,
@@ -181,7 +200,7 @@ impl SpringLaw {
             self.bk_eta as f32,
             self.damping_beta_s as f32,
             self.d_break as f32,
-            0.0,
+            self.min_softening_ratio as f32,
             0.0,
         ]
     }

@@ -117,7 +117,11 @@ fn rigid_motion_is_force_free() {
         "worst {worst:e} vs round-off {round_off:e}"
     );
     assert_eq!(
-        (report.onsets, report.snap_backs, report.damage_breaks),
+        (
+            report.onsets,
+            report.energy_cap_onsets,
+            report.damage_breaks
+        ),
         (0, 0, 0)
     );
     assert!(sc.states.len() == 162 && sc.bonds.faces().len() > 250);
@@ -143,7 +147,7 @@ fn bond_forces_conserve_momentum() {
         *v = DVec3::new(a.cos(), a.sin(), 0.3) * 0.01;
     }
     let (f, t, report) = forces(&mut sc.bonds, &s);
-    assert_eq!(report.onsets + report.snap_backs, 0, "stay elastic");
+    assert_eq!(report.onsets, 0, "stay elastic");
     let fmax = f.iter().map(|v| v.length()).fold(0.0, f64::max);
     let sum: DVec3 = f.iter().sum();
     assert!(fmax > 0.0 && sum.length() < 1e-12 * fmax * f.len() as f64);
@@ -209,23 +213,33 @@ fn set_level_mode_one_work() {
     assert_eq!(sc.bonds.element_stiffness_n_m(), vec![0.0, 0.0]);
 }
 
-/// Table 1 in pure shear at the set level: the three springs take the snap-back branch,
-/// counted in the step report and in the totals.
+/// Table 1 in pure shear at the set level (C = 30 MPa lies above the energy cap of
+/// 21.2 MPa): the energy cap sets all three onsets, counted in the step reports and the
+/// totals by cause; the springs then soften and break by damage, and the face bond breaks.
 #[test]
-fn snap_back_is_counted() {
+fn energy_cap_onsets_are_counted() {
     let mut sc = scene(&two_tets(), law(|_| {}));
     let n = DVec3::ONE.normalize();
     let t = n.any_orthonormal_vector();
     let mut s = soa(&sc.states);
     let x0 = s.x[1];
-    let mut snaps = 0;
-    for k in 1..=300 {
+    let mut capped = 0;
+    for k in 1..=600 {
         s.x[1] = x0 + t * (0.5e-6 * k as f64);
-        snaps += forces(&mut sc.bonds, &s).2.snap_backs;
+        capped += forces(&mut sc.bonds, &s).2.energy_cap_onsets;
     }
-    assert_eq!(snaps, 3);
-    assert_eq!(sc.bonds.totals().snap_backs, 3);
-    assert_eq!(sc.bonds.totals().damage_breaks, 0);
+    let totals = sc.bonds.totals();
+    assert_eq!(capped, 3);
+    assert_eq!(
+        (
+            totals.onsets,
+            totals.energy_cap_onsets,
+            totals.tension_onsets,
+            totals.shear_onsets
+        ),
+        (3, 3, 0, 0)
+    );
+    assert_eq!(totals.damage_breaks, 3);
     assert!(!sc.bonds.is_bonded(0, 1));
 }
 
@@ -415,7 +429,7 @@ fn checkpoint_round_trip() {
         let r = forces(&mut sc.bonds, &s).2;
         tracker.on_faces_broken(&sc.bonds, &r.broken_faces);
     }
-    assert!(sc.bonds.totals().onsets + sc.bonds.totals().snap_backs > 0);
+    assert!(sc.bonds.totals().onsets > 0);
     let text = serde_json::to_string(&(&sc.bonds, &tracker)).unwrap();
     let (mut bonds, mut back): (BondSet, FragmentTracker) = serde_json::from_str(&text).unwrap();
     assert!(bonds == sc.bonds && back == tracker);

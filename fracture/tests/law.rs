@@ -1,9 +1,9 @@
 //! Analytic checks of the node-spring law: energy to separation in pure and mixed mode,
-//! secant unloading, snap-back, irreversibility.
+//! the energy cap that replaces snap-back, secant unloading, irreversibility.
 
 use glam::DVec3;
 use krossa_fracture::{
-    BondMaterial, SpringEvent, SpringLaw, SpringPhase, SpringState, node_spring_response,
+    BondMaterial, OnsetMode, SpringEvent, SpringLaw, SpringPhase, SpringState, node_spring_response,
 };
 use proptest::prelude::*;
 
@@ -20,7 +20,7 @@ fn law_of(edit: impl FnOnce(&mut BondMaterial)) -> SpringLaw {
 struct Pull {
     work_j_m2: f64,
     state: SpringState,
-    snap_backs: u32,
+    capped: u32,
     onsets: u32,
     onset_traction: Option<(f64, f64)>,
 }
@@ -35,7 +35,7 @@ fn pull(law: &SpringLaw, phi: f64, s_max: f64, steps: usize) -> Pull {
     let mut out = Pull {
         work_j_m2: 0.0,
         state,
-        snap_backs: 0,
+        capped: 0,
         onsets: 0,
         onset_traction: None,
     };
@@ -45,14 +45,10 @@ fn pull(law: &SpringLaw, phi: f64, s_max: f64, steps: usize) -> Pull {
         let a = s_max * k as f64 / steps as f64;
         let (u_n, u_s) = (a * c, DVec3::X * (a * s));
         let r = node_spring_response(law, &mut state, u_n, u_s, 0.0, DVec3::ZERO);
-        match r.event {
-            SpringEvent::Onset => {
-                out.onsets += 1;
-                out.onset_traction =
-                    Some((law.k_n_pa_m * u_n.max(0.0), law.k_s_pa_m * u_s.length()));
-            }
-            SpringEvent::SnapBack => out.snap_backs += 1,
-            _ => {}
+        if r.onset != OnsetMode::None {
+            out.onsets += 1;
+            out.capped += u32::from(r.onset == OnsetMode::EnergyCap);
+            out.onset_traction = Some((law.k_n_pa_m * u_n.max(0.0), law.k_s_pa_m * u_s.length()));
         }
         out.work_j_m2 += 0.5 * ((prev.0 + r.t_n_pa) * du_n + (prev.1 + r.t_s_pa).dot(du_s));
         prev = (r.t_n_pa, r.t_s_pa);
@@ -71,7 +67,7 @@ fn pure_mode_one_releases_g_ic() {
         let law = law_of(|m| m.d_break = d_break);
         let p = pull(&law, 0.0, 1.5 * 66.7e-6, 20_000);
         assert_eq!(p.state.phase, SpringPhase::Broken);
-        assert_eq!((p.onsets, p.snap_backs), (1, 0));
+        assert_eq!((p.onsets, p.capped), (1, 0));
         let rel = (p.work_j_m2 - law.g_ic_j_m2).abs() / law.g_ic_j_m2;
         assert!(
             rel < tol,
@@ -104,7 +100,7 @@ fn pure_mode_two_releases_g_iic() {
             });
             let d_f = 2.0 * 865.0 / cohesion;
             let p = pull(&law, std::f64::consts::FRAC_PI_2, 1.3 * d_f, 20_000);
-            assert_eq!((p.onsets, p.snap_backs), (1, 0));
+            assert_eq!((p.onsets, p.capped), (1, 0));
             assert_eq!(p.state.phase, SpringPhase::Broken);
             let rel = (p.work_j_m2 - law.g_iic_j_m2).abs() / law.g_iic_j_m2;
             assert!(
@@ -136,7 +132,7 @@ fn mixed_mode_follows_benzeggagh_kenane() {
                 let mix = law.k_s_pa_m * s2 / (law.k_n_pa_m * c2 + law.k_s_pa_m * s2);
                 let g_c = 200.0 + (865.0 - 200.0) * mix.powf(eta);
                 let p = pull(&law, phi, 2.5 * 2.0 * 865.0 / 4.0e6, 40_000);
-                assert_eq!((p.onsets, p.snap_backs), (1, 0), "φ = {deg}°");
+                assert_eq!((p.onsets, p.capped), (1, 0), "φ = {deg}°");
                 assert_eq!(p.state.phase, SpringPhase::Broken);
                 let rel = (p.work_j_m2 - g_c).abs() / g_c;
                 assert!(
@@ -156,33 +152,105 @@ fn mixed_mode_follows_benzeggagh_kenane() {
     }
 }
 
-/// The paper's Table 1 in pure shear: onset at |t_s| = C = 30 MPa, δ_0 = C/K_s = 115 µm,
-/// δ_f = 2 G_IIc / C = 57.7 µm ≤ δ_0: the snap-back branch, broken at onset, counted once,
-/// zero traction afterwards and no negative softening.
+/// The paper's Table 1 in pure shear: Mohr-Coulomb onset would come at |t_s| = C = 30 MPa
+/// (δ_0 = 115 µm, storing 1.73 kJ/m², twice G_IIc: the old snap-back). The energy cap
+/// starts softening first, at T_0 = √(2 G_IIc K_s / ρ) = 21.2 MPa for ρ = 1 and 15.0 MPa
+/// for ρ = 2 (to one increment); δ_f ≥ ρ δ_0; the work to separation is G_IIc to 1 %; the
+/// onset is labelled `EnergyCap`; zero traction afterwards.
 #[test]
-fn table_one_pure_shear_snaps_back() {
-    let law = law_of(|_| {});
-    let p = pull(&law, std::f64::consts::FRAC_PI_2, 150e-6, 3_000);
-    assert_eq!((p.onsets, p.snap_backs), (0, 1));
-    assert_eq!(p.state.phase, SpringPhase::Broken);
+fn table_one_pure_shear_is_capped_and_releases_g_iic() {
+    for rho in [1.0, 2.0] {
+        let law = law_of(|m| m.min_softening_ratio = rho);
+        let steps = 30_000;
+        let s_max = 300e-6;
+        let p = pull(&law, std::f64::consts::FRAC_PI_2, s_max, steps);
+        assert_eq!((p.onsets, p.capped), (1, 1), "ρ {rho}");
+        assert_eq!(p.state.onset, OnsetMode::EnergyCap);
+        assert_eq!(p.state.phase, SpringPhase::Broken);
+        let t_cap = (2.0 * 865.0 * law.k_s_pa_m / rho).sqrt();
+        let du = s_max / steps as f64;
+        assert!(
+            (p.state.traction_0_pa - t_cap).abs() <= law.k_s_pa_m * du,
+            "ρ {rho}: T_0 {} vs {t_cap}",
+            p.state.traction_0_pa
+        );
+        assert!(p.state.delta_f_m >= rho * p.state.delta_0_m * (1.0 - 1e-12));
+        let rel = (p.work_j_m2 - 865.0).abs() / 865.0;
+        assert!(rel < 0.01, "ρ {rho}: W = {} J/m², rel {rel:e}", p.work_j_m2);
+        let mut s = p.state;
+        let r = node_spring_response(&law, &mut s, 0.0, DVec3::X * 1e-6, 0.0, DVec3::ZERO);
+        assert_eq!(
+            (r.t_n_pa, r.t_s_pa, r.event),
+            (0.0, DVec3::ZERO, SpringEvent::None)
+        );
+    }
+}
+
+/// Mode I above the cap: σ̄ = 12 and 30 MPa exceed √(2 G_Ic K_n) = 10.2 MPa, so both reach
+/// onset at the cap (the same T_0 to one increment), labelled `EnergyCap`, and release
+/// G_Ic to 1 %; σ̄ = 8 MPa, below the cap, is a tension onset at σ̄. So the onset traction
+/// is non-decreasing in σ̄ and saturates at the cap.
+#[test]
+fn mode_one_above_the_cap_saturates_and_releases_g_ic() {
+    let cap = (2.0 * 200.0 * 2.6e11f64).sqrt();
+    let mut previous = 0.0;
+    for (sigma, mode) in [
+        (8.0e6, OnsetMode::Tension),
+        (12.0e6, OnsetMode::EnergyCap),
+        (30.0e6, OnsetMode::EnergyCap),
+    ] {
+        let law = law_of(|m| {
+            m.normal_strength_pa = sigma;
+            m.d_break = 1.0;
+        });
+        let (s_max, steps) = (120e-6, 40_000);
+        let p = pull(&law, 0.0, s_max, steps);
+        assert_eq!(p.state.onset, mode, "σ̄ {sigma}");
+        assert_eq!(p.state.phase, SpringPhase::Broken);
+        let t0 = p.state.traction_0_pa;
+        let expected = sigma.min(cap);
+        assert!(
+            (t0 - expected).abs() <= law.k_n_pa_m * s_max / steps as f64,
+            "σ̄ {sigma}: T_0 {t0} vs {expected}"
+        );
+        assert!(t0 >= previous - 1.0);
+        previous = t0;
+        let rel = (p.work_j_m2 - 200.0).abs() / 200.0;
+        assert!(
+            rel < 0.01,
+            "σ̄ {sigma}: W = {} J/m², rel {rel:e}",
+            p.work_j_m2
+        );
+    }
+}
+
+/// Mixed mode under the cap: at φ = 45° with Table 1's strengths raised so that the cap
+/// governs (σ̄ = C = 60 MPa), the onset is `EnergyCap` with `W_0 = G_c(m)/ρ` (ρ = 1.5) and
+/// the work to separation is the B-K toughness at the path's mixity to 1 %.
+#[test]
+fn mixed_mode_under_the_cap_follows_benzeggagh_kenane() {
+    let law = law_of(|m| {
+        m.normal_strength_pa = 60e6;
+        m.cohesion_pa = 60e6;
+        m.min_softening_ratio = 1.5;
+    });
+    let phi = 45f64.to_radians();
+    let mix = 0.5;
+    let g_c = 200.0 + (865.0 - 200.0) * mix * mix;
+    let p = pull(&law, phi, 400e-6, 40_000);
+    assert_eq!((p.onsets, p.capped), (1, 1));
+    let w0 = 0.5 * p.state.traction_0_pa * p.state.delta_0_m;
     assert!(
-        (p.state.delta_0_m - 115.4e-6).abs() < 0.2e-6,
-        "{}",
-        p.state.delta_0_m
+        (w0 - g_c / 1.5).abs() < 2e-3 * g_c,
+        "W_0 {w0}, G_c/ρ {}",
+        g_c / 1.5
     );
+    let rel = (p.work_j_m2 - g_c).abs() / g_c;
     assert!(
-        (p.state.delta_f_m - 57.67e-6).abs() < 0.1e-6,
-        "{}",
-        p.state.delta_f_m
+        rel < 0.01,
+        "W = {} J/m², B-K {g_c}, rel {rel:e}",
+        p.work_j_m2
     );
-    let mut s = p.state;
-    let r = node_spring_response(&law, &mut s, 0.0, DVec3::X * 1e-6, 0.0, DVec3::ZERO);
-    assert_eq!(
-        (r.t_n_pa, r.t_s_pa, r.event),
-        (0.0, DVec3::ZERO, SpringEvent::None)
-    );
-    // The elastic energy at onset (½ T_0 δ_0 = 1731 J/m²) already exceeds G_IIc = 865 J/m².
-    assert!(0.5 * p.state.traction_0_pa * p.state.delta_0_m > 865.0);
 }
 
 /// Unloading follows the secant (1 − D)K with D frozen, reloading retraces it up to
@@ -262,9 +330,16 @@ proptest! {
     fn damage_never_decreases(
         path in prop::collection::vec((-150e-6f64..150e-6, -150e-6f64..150e-6, -150e-6f64..150e-6), 1..80),
         cohesion in 3.0e6f64..40.0e6,
+        sigma in 1.0e6f64..40.0e6,
         ratio in 0.3f64..1.5,
+        rho in 1.0f64..4.0,
     ) {
-        let law = law_of(|m| { m.cohesion_pa = cohesion; m.shear_stiffness_ratio = ratio; });
+        let law = law_of(|m| {
+            m.cohesion_pa = cohesion;
+            m.normal_strength_pa = sigma;
+            m.shear_stiffness_ratio = ratio;
+            m.min_softening_ratio = rho;
+        });
         let mut s = SpringState::default();
         let mut last = s;
         for (un, sx, sy) in path {
@@ -281,7 +356,9 @@ proptest! {
                 prop_assert!(r.t_s_pa.cross(us).length() <= 1e-9 * law.k_s_pa_m * us.length_squared() + 1e-30);
             }
             if s.phase != SpringPhase::Intact {
-                prop_assert!(s.delta_f_m > 0.0);
+                // No snap-back: every spring softens over at least ρ δ_0.
+                prop_assert!(s.delta_f_m >= rho * s.delta_0_m * (1.0 - 1e-12));
+                prop_assert!(s.onset != OnsetMode::None);
             }
             last = s;
         }

@@ -1,7 +1,7 @@
 //! The WGSL twin of the bond law parses and validates (naga, no GPU needed), its structs
 //! have the byte layout the Rust packers write, and its entry points are the Rust names.
 
-use krossa_fracture::{BondMaterial, LAW_WGSL, SpringPhase, SpringState};
+use krossa_fracture::{BondMaterial, LAW_WGSL, OnsetMode, SpringPhase, SpringState};
 
 #[test]
 fn law_wgsl_validates_and_matches_layouts() {
@@ -33,6 +33,7 @@ fn law_wgsl_validates_and_matches_layouts() {
         "bilinear_damage",
         "bk_toughness",
         "onset_reached",
+        "energy_cap_reached",
     ] {
         assert!(
             module
@@ -50,8 +51,9 @@ fn law_wgsl_validates_and_matches_layouts() {
         delta_max_m: 3.0e-5,
         traction_0_pa: 6.0e6,
         g_c_j_m2: 200.0,
+        onset: OnsetMode::EnergyCap,
     };
     let back = SpringState::from_wgsl_words(s.to_wgsl_words());
-    assert_eq!(back.phase, s.phase);
+    assert_eq!((back.phase, back.onset), (s.phase, s.onset));
     assert!((back.delta_f_m - s.delta_f_m).abs() < 1e-7 * s.delta_f_m);
 }

@@ -18,14 +18,14 @@ fn main() -> Result<(), krossa_validation::ValidationError> {
         cfg.threads
     );
     println!(
-        "peak force {:.1} N at {:.3e} m, sigma_t {:.3} MPa, broken bonds {}, snap-back springs {}, fragments {} ({} >= 5% mass), KE/elastic at peak {:.3e}",
+        "peak force {:.1} N at {:.3e} m, sigma_t {:.3} MPa, broken bonds {}, energy-cap onsets {}, fragments {} (largest {:?}), KE/elastic at peak {:.3e}",
         r.peak_force_n,
         r.peak_displacement_m,
         r.tensile_strength_pa / 1e6,
         r.broken_bonds,
-        r.snap_back_springs,
+        r.energy_cap_onsets,
         r.fragments,
-        r.large_fragments,
+        r.largest_fragment_mass_fractions,
         r.kinetic_to_elastic_at_peak
     );
     Ok(())

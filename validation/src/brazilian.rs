@@ -1,17 +1,31 @@
 //! The Brazilian disc test: a bonded disc compressed across a diameter between two rigid
-//! platens moving towards each other at constant speed.
+//! platens.
 //!
-//! **Set-up.** A structured disc mesh ([`crate::disc_mesh`], axis z), one bonded rock in
-//! the DEM world, no gravity; two square platens normal to y just clear of the disc
-//! (`platen_gap_m`), each moving towards the centre at `platen_speed_m_s`.
+//! **Set-up.** A structured disc mesh ([`crate::disc_mesh`], axis z, loaded along y), one
+//! bonded rock in the DEM world, no gravity; two square platens normal to y that start *in
+//! contact* with the dilated disc (`platen_gap_m`, default 0) and move towards the centre
+//! with a speed that rises linearly from 0 to `platen_speed_m_s` over `platen_ramp_s`
+//! ([`krossa_dem::WallMotion::RampedTranslation`]). Starting in contact at rest means no
+//! impact: the first thing the curve shows is the disc's elastic response, and the peak is
+//! the disc's failure, not the spike of a platen striking it at full speed.
 //!
-//! **Measured.** Every `sample_every_steps` steps: the platen approach (total, from first
-//! possible contact) and the load F = mean of the two platens' y forces averaged over the
-//! interval. Peak force F; tensile strength `σ_t = 2F / (π D t)` (the elastic solution for
-//! a line load across a disc); at the peak sample, the ratio of kinetic energy to the
-//! elastic energy in the bonds (quasi-static when ≪ 1). The run stops when bonds have
-//! broken and the force has fallen below `stop_fraction` of the peak after the peak, or at
-//! `max_approach_m`.
+//! **Measured.** Every `sample_every_steps` steps: the platen approach (twice a platen's
+//! displacement, less twice the gap) and the load F = mean of the two platens' y forces
+//! averaged over the interval. Peak force F; tensile strength `σ_t = 2F / (π D t)` (the
+//! elastic solution for a line load across a disc); at the peak sample, the ratio of
+//! kinetic energy to the elastic energy in the bonds (quasi-static when ≪ 1).
+//!
+//! **Failure census** ([`FailureCensus`]): at the peak, at the first sample after it where
+//! the force is below 80 % of the peak, and at the end, the node springs that have reached
+//! onset and that have broken, by cause (tension cut-off, Mohr-Coulomb shear, energy cap:
+//! [`krossa_fracture::OnsetMode`]) and by where their node is: `platen` (|y| ≥ 0.7 R and
+//! |x| < 0.3 R, the loaded ends), `centre_line` (|x| < 0.15 R elsewhere: the band of the
+//! splitting crack) and `elsewhere`.
+//!
+//! **Stop rule: past the global peak.** The run stops when bonds have broken, the force has
+//! fallen below `stop_fraction` of the peak after the peak *and* the disc is split: its two
+//! largest fragments each hold at least `split_fraction` of its mass. A dip that leaves the
+//! disc whole (a transient) does not stop it; `max_approach_m` always does.
 //!
 //! **Time step.** `time_step_fraction` × the world's stable estimate (contact and bond
 //! stiffness), unless `time_step_s` is given.
@@ -24,7 +38,7 @@ use std::time::Instant;
 use glam::DVec3;
 use krossa_contact::{Material, WallMesh};
 use krossa_dem::{DemConfig, Wall, WallMotion, World};
-use krossa_fracture::{BondMaterial, FragmentTracker};
+use krossa_fracture::{BondMaterial, FragmentTracker, OnsetMode, SpringPhase};
 use krossa_geometry::tet_incentre;
 use serde::{Deserialize, Serialize};
 
@@ -51,9 +65,11 @@ pub struct BrazilianConfig {
     pub rock_young_modulus_pa: f64,
     /// Bond material (the paper's Table 1 by default).
     pub bond: BondMaterial,
-    /// Speed of each platen towards the centre, m/s.
+    /// Speed of each platen towards the centre after the ramp, m/s.
     pub platen_speed_m_s: f64,
-    /// Initial clearance between each platen and the disc, m.
+    /// Time over which the platen speed rises linearly from 0, s.
+    pub platen_ramp_s: f64,
+    /// Initial clearance between each platen and the dilated disc, m (0: in contact).
     pub platen_gap_m: f64,
     /// Time step as a fraction of the stable estimate (when `time_step_s` is unset).
     pub time_step_fraction: f64,
@@ -61,8 +77,12 @@ pub struct BrazilianConfig {
     pub time_step_s: Option<f64>,
     /// Steps per curve sample.
     pub sample_every_steps: usize,
-    /// Stop once the force has fallen below this fraction of the peak after the peak.
+    /// Stop once the force has fallen below this fraction of the peak after the peak (and
+    /// the disc is split).
     pub stop_fraction: f64,
+    /// The disc counts as split when its two largest fragments each hold at least this
+    /// fraction of its mass.
+    pub split_fraction: f64,
     /// Largest platen approach before the run stops, m.
     pub max_approach_m: f64,
     /// Worker threads of the engine.
@@ -80,17 +100,24 @@ impl Default for BrazilianConfig {
             density_kg_m3: 2700.0,
             rock_young_modulus_pa: 76e9,
             bond: BondMaterial::paper_table1(),
-            platen_speed_m_s: 2.0,
-            platen_gap_m: 1e-5,
+            platen_speed_m_s: DEFAULT_PLATEN_SPEED_M_S,
+            platen_ramp_s: DEFAULT_PLATEN_RAMP_S,
+            platen_gap_m: 0.0,
             time_step_fraction: 0.8,
             time_step_s: None,
             sample_every_steps: 20,
             stop_fraction: 0.3,
+            split_fraction: 0.3,
             max_approach_m: 8e-3,
             threads: 2,
         }
     }
 }
+
+/// Default platen speed, m/s (chosen by the speed study: see the crate docs).
+pub const DEFAULT_PLATEN_SPEED_M_S: f64 = 1.0;
+/// Default platen speed ramp, s.
+pub const DEFAULT_PLATEN_RAMP_S: f64 = 2.0e-4;
 
 fn invalid(key: &'static str, value: f64, expected: impl Into<String>) -> ValidationError {
     ValidationError::InvalidParameter {
@@ -117,12 +144,13 @@ impl BrazilianConfig {
                 return Err(invalid(key, v, "a finite value > 0"));
             }
         }
-        if !(self.platen_gap_m.is_finite() && self.platen_gap_m >= 0.0) {
-            return Err(invalid(
-                "platen_gap_m",
-                self.platen_gap_m,
-                "a finite value >= 0",
-            ));
+        for (key, v) in [
+            ("platen_gap_m", self.platen_gap_m),
+            ("platen_ramp_s", self.platen_ramp_s),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(invalid(key, v, "a finite value >= 0"));
+            }
         }
         if !(self.time_step_fraction > 0.0 && self.time_step_fraction <= 2.0) {
             return Err(invalid(
@@ -143,14 +171,21 @@ impl BrazilianConfig {
                 "a value in (0, 1)",
             ));
         }
-        for (key, v) in [
-            ("rings", self.rings),
-            ("layers", self.layers),
-            ("sample_every_steps", self.sample_every_steps),
-            ("threads", self.threads),
+        if !(self.split_fraction > 0.0 && self.split_fraction <= 0.5) {
+            return Err(invalid(
+                "split_fraction",
+                self.split_fraction,
+                "a value in (0, 0.5]",
+            ));
+        }
+        for (key, v, max) in [
+            ("rings", self.rings, 64),
+            ("layers", self.layers, 64),
+            ("sample_every_steps", self.sample_every_steps, 1_000_000),
+            ("threads", self.threads, 1024),
         ] {
-            if v == 0 {
-                return Err(invalid(key, 0.0, "at least 1"));
+            if v == 0 || v > max {
+                return Err(invalid(key, v as f64, format!("an integer in 1..={max}")));
             }
         }
         self.bond.validate()?;
@@ -177,6 +212,160 @@ impl BrazilianConfig {
         }
         Ok(())
     }
+
+    /// The displacement of one platen at time `t`, m (the ramped motion).
+    pub fn platen_displacement_m(&self, t: f64) -> f64 {
+        let ramp = self.platen_ramp_s;
+        if t < ramp {
+            self.platen_speed_m_s * 0.5 * t * t / ramp
+        } else {
+            self.platen_speed_m_s * (t - 0.5 * ramp)
+        }
+    }
+}
+
+/// Spring counts by onset cause.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct ModeCounts {
+    /// Onset by the tension cut-off.
+    pub tension: u64,
+    /// Onset by Mohr-Coulomb shear.
+    pub shear: u64,
+    /// Onset by the energy cap.
+    pub energy_cap: u64,
+}
+
+impl ModeCounts {
+    fn add(&mut self, mode: OnsetMode) {
+        match mode {
+            OnsetMode::None => {}
+            OnsetMode::Tension => self.tension += 1,
+            OnsetMode::Shear => self.shear += 1,
+            OnsetMode::EnergyCap => self.energy_cap += 1,
+        }
+    }
+    /// All causes together.
+    pub fn total(&self) -> u64 {
+        self.tension + self.shear + self.energy_cap
+    }
+}
+
+/// The springs of one region of the disc.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RegionCensus {
+    /// `platen`, `centre_line` or `elsewhere` (see the module docs).
+    pub region: String,
+    /// Node springs whose node lies in the region.
+    pub springs: u64,
+    /// Springs past onset and not broken, by cause.
+    pub softening: ModeCounts,
+    /// Broken springs, by the cause of their onset.
+    pub broken: ModeCounts,
+}
+
+/// Which springs have failed, how and where, at one sample.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FailureCensus {
+    /// Platen approach, m.
+    pub approach_m: f64,
+    /// Platen force, N.
+    pub force_n: f64,
+    /// By region: `platen`, `centre_line`, `elsewhere`.
+    pub regions: Vec<RegionCensus>,
+    /// Energy the broken springs have dissipated, Σ A_i G_c, J (each broken spring
+    /// dissipates exactly its G_c per area: there is no snap-back).
+    pub fracture_energy_j: f64,
+}
+
+const REGIONS: [&str; 3] = ["platen", "centre_line", "elsewhere"];
+
+fn region_of(p: DVec3, radius: f64) -> usize {
+    if p.y.abs() >= 0.7 * radius && p.x.abs() < 0.3 * radius {
+        0
+    } else if p.x.abs() < 0.15 * radius {
+        1
+    } else {
+        2
+    }
+}
+
+/// The failure census of the disc world now.
+fn census(world: &World, radius: f64, approach_m: f64, force_n: f64) -> FailureCensus {
+    let mut regions: Vec<RegionCensus> = REGIONS
+        .iter()
+        .map(|r| RegionCensus {
+            region: r.to_string(),
+            springs: 0,
+            softening: ModeCounts::default(),
+            broken: ModeCounts::default(),
+        })
+        .collect();
+    let mut fracture_energy_j = 0.0;
+    if let Some(bonds) = world.bonds() {
+        let b = world.bodies();
+        for (face, springs) in bonds.faces().iter().zip(bonds.spring_states()) {
+            let a = face.elements[0] as usize;
+            for (k, s) in springs.iter().enumerate() {
+                let p = b.position[a] + b.rotation[a] * face.points_a_m[k];
+                let r = &mut regions[region_of(p, radius)];
+                r.springs += 1;
+                match s.phase {
+                    SpringPhase::Intact => {}
+                    SpringPhase::Softening => r.softening.add(s.onset),
+                    SpringPhase::Broken => {
+                        r.broken.add(s.onset);
+                        fracture_energy_j += s.g_c_j_m2 * face.node_area_m2;
+                    }
+                }
+            }
+        }
+    }
+    FailureCensus {
+        approach_m,
+        force_n,
+        regions,
+        fracture_energy_j,
+    }
+}
+
+/// One element at the end of a run, for a picture of the crack pattern.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ElementOutline {
+    /// The element's core projected on the disc plane (x, y), m: a convex polygon.
+    pub polygon_m: Vec<[f64; 2]>,
+    /// Mean z of the core, m (to draw the front layer last).
+    pub z_m: f64,
+    /// Its fragment's rank by mass (0 = the largest).
+    pub fragment_rank: usize,
+}
+
+/// Convex hull of points in the plane (monotone chain), counter-clockwise.
+fn hull_2d(mut p: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
+    p.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    p.dedup();
+    if p.len() < 3 {
+        return p;
+    }
+    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    };
+    let mut h: Vec<[f64; 2]> = Vec::with_capacity(2 * p.len());
+    for pass in 0..2 {
+        let start = h.len();
+        let iter: Box<dyn Iterator<Item = &[f64; 2]>> = if pass == 0 {
+            Box::new(p.iter())
+        } else {
+            Box::new(p.iter().rev())
+        };
+        for &q in iter {
+            while h.len() >= start + 2 && cross(h[h.len() - 2], h[h.len() - 1], q) <= 0.0 {
+                h.pop();
+            }
+            h.push(q);
+        }
+        h.pop();
+    }
+    h
 }
 
 /// Outcome of one Brazilian test.
@@ -196,16 +385,31 @@ pub struct BrazilianResult {
     pub thickness_m: f64,
     /// Face bonds broken.
     pub broken_bonds: u64,
-    /// Node springs broken at onset (snap-back branch).
-    pub snap_back_springs: u64,
-    /// Node springs broken by damage.
-    pub damage_broken_springs: u64,
+    /// Node springs that reached onset by the tension cut-off.
+    pub tension_onsets: u64,
+    /// Node springs that reached onset by Mohr-Coulomb shear.
+    pub shear_onsets: u64,
+    /// Node springs whose onset the energy cap set.
+    pub energy_cap_onsets: u64,
+    /// Node springs broken (all by damage: the law has no snap-back).
+    pub broken_springs: u64,
     /// Fragments at the end (connected components over unbroken bonds).
     pub fragments: usize,
     /// Fragments holding at least 5% of the disc mass.
     pub large_fragments: usize,
+    /// Mass fractions of the (up to five) largest fragments, largest first.
+    pub largest_fragment_mass_fractions: Vec<f64>,
+    /// Whether the run ended with the disc split (two fragments of ≥ `split_fraction`).
+    pub split: bool,
     /// Kinetic energy / bond elastic energy at the peak sample.
     pub kinetic_to_elastic_at_peak: f64,
+    /// The failure census at the peak.
+    pub census_at_peak: FailureCensus,
+    /// The census at the first sample past the peak with less than 80% of its force
+    /// (absent if the force never fell that far).
+    pub census_after_peak: Option<FailureCensus>,
+    /// The census at the end of the run.
+    pub census_at_end: FailureCensus,
     /// Elements.
     pub elements: usize,
     /// Time step used, s.
@@ -216,6 +420,9 @@ pub struct BrazilianResult {
     pub steps: u64,
     /// Wall-clock time of the stepping, s (not a result: for the speed figure).
     pub wall_time_s: f64,
+    /// Every element at the end, projected on the disc plane (for the crack picture).
+    #[serde(skip)]
+    pub final_elements: Vec<ElementOutline>,
 }
 
 impl BrazilianResult {
@@ -225,7 +432,7 @@ impl BrazilianResult {
     }
 }
 
-fn platen(y: f64, half: f64, speed: f64, name: &str) -> Result<Wall> {
+fn platen(y: f64, half: f64, cfg: &BrazilianConfig, name: &str) -> Result<Wall> {
     let v = |x: f64, z: f64| DVec3::new(x, y, z);
     let vertices = vec![
         v(-half, -half),
@@ -243,8 +450,9 @@ fn platen(y: f64, half: f64, speed: f64, name: &str) -> Result<Wall> {
         name: name.to_string(),
         mesh: WallMesh::new(vertices, triangles)?,
         dilation_radius_m: 0.0,
-        motion: WallMotion::Translation {
-            velocity_m_s: DVec3::new(0.0, -y.signum() * speed, 0.0),
+        motion: WallMotion::RampedTranslation {
+            velocity_m_s: DVec3::new(0.0, -y.signum() * cfg.platen_speed_m_s, 0.0),
+            ramp_s: cfg.platen_ramp_s,
         },
         reference_point_m: DVec3::new(0.0, y, 0.0),
         wear_coefficient_per_pa: 0.0,
@@ -263,23 +471,11 @@ fn build_world(cfg: &BrazilianConfig, dt: f64) -> Result<World> {
     let y_max = core_y.clone().fold(f64::NEG_INFINITY, f64::max) + cfg.dilation_radius_m;
     let y_min = core_y.fold(f64::INFINITY, f64::min) - cfg.dilation_radius_m;
     let half = cfg.diameter_m.max(cfg.thickness_m);
-    let walls = || -> Result<Vec<Wall>> {
-        Ok(vec![
-            platen(
-                y_max + cfg.platen_gap_m,
-                half,
-                cfg.platen_speed_m_s,
-                "upper_platen",
-            )?,
-            platen(
-                y_min - cfg.platen_gap_m,
-                half,
-                cfg.platen_speed_m_s,
-                "lower_platen",
-            )?,
-        ])
-    };
-    let dem = |dt: f64| DemConfig {
+    let walls = vec![
+        platen(y_max + cfg.platen_gap_m, half, cfg, "upper_platen")?,
+        platen(y_min - cfg.platen_gap_m, half, cfg, "lower_platen")?,
+    ];
+    let dem = DemConfig {
         time_step_s: dt,
         gravity_m_s2: DVec3::ZERO,
         body_material: Material {
@@ -290,7 +486,7 @@ fn build_world(cfg: &BrazilianConfig, dt: f64) -> Result<World> {
         allow_unstable_time_step: cfg.time_step_s.is_some() || cfg.time_step_fraction > 1.0,
         ..DemConfig::default()
     };
-    let mut world = World::new(dem(dt), walls()?, vec![])?;
+    let mut world = World::new(dem, walls, vec![])?;
     world.add_bonded_rock(
         &mesh,
         cfg.dilation_radius_m,
@@ -311,8 +507,30 @@ pub fn brazilian_stable_time_step_s(cfg: &BrazilianConfig) -> Result<f64> {
         .ok_or_else(|| ValidationError::NoResult("no bodies: no stable time step".into()))
 }
 
+/// Mass fractions of the fragments, largest first, and each element's fragment rank.
+fn fragment_ranks(world: &World, masses: &[f64]) -> Result<(Vec<f64>, Vec<usize>)> {
+    let bonds = world
+        .bonds()
+        .ok_or_else(|| ValidationError::NoResult("the disc has no bonds".into()))?;
+    let mut tracker = FragmentTracker::new(bonds, masses)?;
+    let mut fragments = tracker.fragments(bonds);
+    fragments.sort_by(|a, b| b.mass_kg.total_cmp(&a.mass_kg).then(a.id.cmp(&b.id)));
+    let total: f64 = masses.iter().sum();
+    let mut rank = vec![0usize; masses.len()];
+    for (r, f) in fragments.iter().enumerate() {
+        for &e in &f.elements {
+            rank[e as usize] = r;
+        }
+    }
+    Ok((fragments.iter().map(|f| f.mass_kg / total).collect(), rank))
+}
+
+fn is_split(fractions: &[f64], split_fraction: f64) -> bool {
+    fractions.len() >= 2 && fractions[1] >= split_fraction
+}
+
 /// Runs one Brazilian test. `on_sample(world, sample_index)` is called at every curve
-/// sample (e.g. to write VTK frames).
+/// sample (e.g. to write VTK frames or report progress).
 pub fn run_brazilian(
     cfg: &BrazilianConfig,
     mut on_sample: impl FnMut(&World, usize),
@@ -322,14 +540,18 @@ pub fn run_brazilian(
     let mut world = build_world(cfg, dt)?;
     let elements = world.bodies().len();
     let masses = world.bodies().mass_kg.clone();
+    let radius = 0.5 * cfg.diameter_m;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(cfg.threads)
         .build()
         .map_err(|e| ValidationError::NoResult(format!("thread pool: {e}")))?;
     let mut curve = Vec::new();
     let (mut peak, mut peak_disp, mut ratio) = (0.0f64, 0.0, f64::NAN);
+    let mut census_at_peak = census(&world, radius, 0.0, 0.0);
+    let mut census_after_peak: Option<FailureCensus> = None;
     let started = Instant::now();
     let mut steps = 0u64;
+    let mut split = false;
     loop {
         for _ in 0..cfg.sample_every_steps {
             world.step(&pool)?;
@@ -341,7 +563,7 @@ pub fn run_brazilian(
             _ => 0.0,
         };
         let approach =
-            (2.0 * cfg.platen_speed_m_s * world.time_s() - 2.0 * cfg.platen_gap_m).max(0.0);
+            (2.0 * cfg.platen_displacement_m(world.time_s()) - 2.0 * cfg.platen_gap_m).max(0.0);
         curve.push((approach, force));
         on_sample(&world, curve.len() - 1);
         if force > peak {
@@ -349,13 +571,20 @@ pub fn run_brazilian(
             peak_disp = approach;
             let elastic = world.state().bond_energy_j;
             ratio = world.kinetic_energy() / elastic.max(f64::MIN_POSITIVE);
+            census_at_peak = census(&world, radius, approach, force);
+            census_after_peak = None;
+        } else if census_after_peak.is_none() && force < 0.8 * peak {
+            census_after_peak = Some(census(&world, radius, approach, force));
         }
-        // Past the peak means failure: the force has dropped *and* bonds have broken (the
-        // transient of the first platen contact can drop the force without any).
         let broken = world.bonds().is_some_and(|b| b.totals().broken_faces > 0);
-        let past_peak =
-            broken && peak > 0.0 && force < cfg.stop_fraction * peak && approach > peak_disp;
-        if past_peak || approach >= cfg.max_approach_m {
+        if broken && force < cfg.stop_fraction * peak && approach > peak_disp {
+            // A candidate stop: only a split disc is past its global peak.
+            split = is_split(&fragment_ranks(&world, &masses)?.0, cfg.split_fraction);
+            if split {
+                break;
+            }
+        }
+        if approach >= cfg.max_approach_m {
             break;
         }
     }
@@ -366,13 +595,30 @@ pub fn run_brazilian(
             cfg.max_approach_m
         )));
     }
+    let (fractions, rank) = fragment_ranks(&world, &masses)?;
+    split = split || is_split(&fractions, cfg.split_fraction);
     let bonds = world
         .bonds()
         .ok_or_else(|| ValidationError::NoResult("the disc has no bonds".into()))?;
     let totals = bonds.totals();
-    let mut tracker = FragmentTracker::new(bonds, &masses)?;
-    let fragments = tracker.fragments(bonds);
-    let total_mass: f64 = masses.iter().sum();
+    let (last_disp, last_force) = curve.last().copied().unwrap_or_default();
+    let census_at_end = census(&world, radius, last_disp, last_force);
+    let b = world.bodies();
+    let final_elements = (0..elements)
+        .map(|i| {
+            let shape = &b.shapes[b.shape[i] as usize];
+            let pts: Vec<DVec3> = shape
+                .vertices()
+                .iter()
+                .map(|v| b.position[i] + b.rotation[i] * *v)
+                .collect();
+            ElementOutline {
+                polygon_m: hull_2d(pts.iter().map(|p| [p.x, p.y]).collect()),
+                z_m: pts.iter().map(|p| p.z).sum::<f64>() / pts.len() as f64,
+                fragment_rank: rank[i],
+            }
+        })
+        .collect();
     Ok(BrazilianResult {
         peak_force_n: peak,
         peak_displacement_m: peak_disp,
@@ -380,19 +626,60 @@ pub fn run_brazilian(
         diameter_m: cfg.diameter_m,
         thickness_m: cfg.thickness_m,
         broken_bonds: totals.broken_faces,
-        snap_back_springs: totals.snap_backs,
-        damage_broken_springs: totals.damage_breaks,
-        large_fragments: fragments
-            .iter()
-            .filter(|f| f.mass_kg >= 0.05 * total_mass)
-            .count(),
-        fragments: fragments.len(),
+        tension_onsets: totals.tension_onsets,
+        shear_onsets: totals.shear_onsets,
+        energy_cap_onsets: totals.energy_cap_onsets,
+        broken_springs: totals.damage_breaks,
+        large_fragments: fractions.iter().filter(|&&f| f >= 0.05).count(),
+        fragments: fractions.len(),
+        largest_fragment_mass_fractions: fractions.iter().take(5).copied().collect(),
+        split,
         kinetic_to_elastic_at_peak: ratio,
+        census_at_peak,
+        census_after_peak,
+        census_at_end,
         elements,
         time_step_s: dt,
         stable_time_step_s: stable,
         steps,
         wall_time_s,
         curve,
+        final_elements,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The monotone-chain hull of a projected tetrahedron: a triangle when one vertex
+    /// projects inside, a quadrilateral otherwise; counter-clockwise.
+    #[test]
+    fn hull_of_projected_tetrahedra() {
+        let tri = hull_2d(vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.2, 0.2]]);
+        assert_eq!(tri, vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]);
+        let quad = hull_2d(vec![[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]]);
+        assert_eq!(quad.len(), 4);
+        let area: f64 = (0..4)
+            .map(|k| {
+                let (a, b) = (quad[k], quad[(k + 1) % 4]);
+                0.5 * (a[0] * b[1] - b[0] * a[1])
+            })
+            .sum();
+        assert!((area - 1.0).abs() < 1e-15);
+    }
+
+    /// The ramped platen: v t²/(2 t_r) during the ramp, v (t − t_r/2) after, continuous.
+    #[test]
+    fn platen_displacement_is_the_ramp() {
+        let cfg = BrazilianConfig {
+            platen_speed_m_s: 2.0,
+            platen_ramp_s: 1e-3,
+            ..Default::default()
+        };
+        assert_eq!(cfg.platen_displacement_m(0.0), 0.0);
+        assert!((cfg.platen_displacement_m(0.5e-3) - 2.0 * 0.25e-6 / 2e-3).abs() < 1e-18);
+        assert!((cfg.platen_displacement_m(1e-3) - 1e-3).abs() < 1e-15);
+        assert!((cfg.platen_displacement_m(3e-3) - 5e-3).abs() < 1e-15);
+    }
 }

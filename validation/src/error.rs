@@ -25,6 +25,14 @@ pub enum ValidationError {
     /// The contact layer refused a wall.
     #[error(transparent)]
     Contact(#[from] krossa_contact::ContactError),
+    /// A calibration target lies outside the strengths the parameter can reach.
+    #[error("calibration target {target_pa:.4e} Pa is out of reach: {found}")]
+    OutOfReach {
+        /// The target tensile strength, Pa.
+        target_pa: f64,
+        /// What the search found: every run and the bracket.
+        found: String,
+    },
     /// The run never reached a peak (no platen force), or a calibration did not converge.
     #[error("{0}")]
     NoResult(String),

@@ -2,7 +2,7 @@
 //!
 //! Checks of the whole model against laboratory tests: the Brazilian disc test
 //! ([`run_brazilian`]), calibration of a bond parameter to a target tensile strength
-//! ([`calibrate_secant`]) and time-step / mesh convergence tables ([`run_convergence`]).
+//! ([`calibrate_bracketed`]: bracketing, then Illinois) and time-step / mesh convergence tables ([`run_convergence`]).
 //!
 //! **Invariant:** every study is a sequence of full, deterministic runs of the CPU engine;
 //! nothing is fitted or interpolated between runs.
@@ -13,11 +13,13 @@ mod error;
 mod study;
 
 pub use brazilian::{
-    BrazilianConfig, BrazilianResult, brazilian_stable_time_step_s, run_brazilian,
+    BrazilianConfig, BrazilianResult, DEFAULT_PLATEN_RAMP_S, DEFAULT_PLATEN_SPEED_M_S,
+    ElementOutline, FailureCensus, ModeCounts, RegionCensus, brazilian_stable_time_step_s,
+    run_brazilian,
 };
 pub use disc::disc_mesh;
 pub use error::{Result, ValidationError};
 pub use study::{
-    CalibrationStep, ConvergenceRow, Refinement, calibrate_normal_strength, calibrate_secant,
-    convergence_rows, run_convergence,
+    CalibrationStep, ConvergenceRow, MESH_LEVELS, Refinement, calibrate_bracketed,
+    calibrate_normal_strength, convergence_rows, run_convergence,
 };

@@ -1,11 +1,16 @@
 //! Calibration of a bond parameter to a target tensile strength, and convergence tables.
 //!
-//! **Calibration** ([`calibrate_secant`]): the measured strength σ_t(x) of a parameter x
-//! (by default the bond normal strength σ̄) is close to proportional, so the second point
-//! is the proportional guess `x_1 = x_0 σ_target / σ_t(x_0)`, then secant steps
-//! `x_{k+1} = x_k − (σ_t(x_k) − σ_target)(x_k − x_{k−1}) / (σ_t(x_k) − σ_t(x_{k−1}))`, kept
-//! positive (a step to x ≤ 0 is replaced by x_k / 2), until the relative error is at most
-//! the tolerance.
+//! **Calibration** ([`calibrate_bracketed`]): the measured strength σ_t(x) of a parameter x
+//! (by default the bond normal strength σ̄) is non-decreasing but not smooth (bonds break in
+//! discrete events) and saturates where the energy cap governs. So the search first
+//! *brackets* the target — from the start x_0, the proportional guess
+//! `x_1 = x_0 σ_target / σ_t(x_0)` (its factor clamped to [1/4, 4]) and further
+//! proportional steps in the same direction — then closes the bracket by the Illinois
+//! variant of regula falsi (a secant step kept inside the bracket; the retained end's
+//! value halved when one end is kept twice), until the relative error is at most the
+//! tolerance. When a step in the search direction raises σ_t by less than 0.5 % although
+//! x grew by 25 % or more, the strength has saturated: the target is out of reach and the
+//! error says what bracket was found.
 //!
 //! **Convergence** ([`convergence_rows`]): the relative error of each run's peak force
 //! against the finest run's, `|F − F_finest| / F_finest`.
@@ -26,14 +31,28 @@ pub struct CalibrationStep {
     pub relative_error: f64,
 }
 
-/// Secant calibration of `parameter` so that `strength(parameter)` = `target_pa` within
-/// `tolerance` (relative), from `start`, at most `max_iterations` evaluations. Returns
-/// every iteration; the last one meets the tolerance.
-pub fn calibrate_secant(
+fn bracket_text(steps: &[CalibrationStep]) -> String {
+    steps
+        .iter()
+        .map(|s| format!("{:.4e} -> {:.4e} Pa", s.parameter, s.tensile_strength_pa))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Bracketing + Illinois calibration of `parameter` so that `strength(parameter)` =
+/// `target_pa` within `tolerance` (relative), from `start`, at most `max_runs`
+/// evaluations. Returns every evaluation; the last one meets the tolerance.
+///
+/// # Errors
+/// [`ValidationError::InvalidParameter`] for a target or start that is not finite and
+/// positive; [`ValidationError::OutOfReach`] when the strength saturates below (or stays
+/// above) the target, with the bracket found; [`ValidationError::NoResult`] when
+/// `max_runs` runs do not reach the tolerance.
+pub fn calibrate_bracketed(
     target_pa: f64,
     start: f64,
     tolerance: f64,
-    max_iterations: usize,
+    max_runs: usize,
     mut strength: impl FnMut(f64) -> Result<f64>,
 ) -> Result<Vec<CalibrationStep>> {
     if !(target_pa.is_finite() && target_pa > 0.0) {
@@ -51,8 +70,7 @@ pub fn calibrate_secant(
         });
     }
     let mut steps: Vec<CalibrationStep> = Vec::new();
-    let mut x = start;
-    for _ in 0..max_iterations {
+    let mut eval = |x: f64, steps: &mut Vec<CalibrationStep>| -> Result<CalibrationStep> {
         let s = strength(x)?;
         let step = CalibrationStep {
             parameter: x,
@@ -60,42 +78,129 @@ pub fn calibrate_secant(
             relative_error: (s - target_pa) / target_pa,
         };
         steps.push(step);
-        if step.relative_error.abs() <= tolerance {
+        Ok(step)
+    };
+    let first = eval(start, &mut steps)?;
+    if first.relative_error.abs() <= tolerance {
+        return Ok(steps);
+    }
+    // Bracket: step proportionally towards the target until σ_t crosses it.
+    let up = first.tensile_strength_pa < target_pa;
+    let mut inner = first; // the last point on the start's side of the target
+    let outer = loop {
+        if steps.len() >= max_runs {
+            return Err(ValidationError::NoResult(format!(
+                "calibration to {target_pa:.4e} Pa found no bracket in {max_runs} runs: {}",
+                bracket_text(&steps)
+            )));
+        }
+        let factor = if inner.tensile_strength_pa > 0.0 {
+            (target_pa / inner.tensile_strength_pa).clamp(0.25, 4.0)
+        } else {
+            4.0
+        };
+        // At least a 25 % step, so that saturation shows.
+        let factor = if up {
+            factor.max(1.25)
+        } else {
+            factor.min(0.8)
+        };
+        let next = eval(inner.parameter * factor, &mut steps)?;
+        if next.relative_error.abs() <= tolerance {
             return Ok(steps);
         }
-        x = match steps.as_slice() {
-            [.., prev, last] if last.tensile_strength_pa != prev.tensile_strength_pa => {
-                let slope = (last.tensile_strength_pa - prev.tensile_strength_pa)
-                    / (last.parameter - prev.parameter);
-                last.parameter - (last.tensile_strength_pa - target_pa) / slope
+        if (next.tensile_strength_pa > target_pa) == up {
+            break next;
+        }
+        let gain = (next.tensile_strength_pa - inner.tensile_strength_pa)
+            / inner.tensile_strength_pa.abs().max(f64::MIN_POSITIVE);
+        if (up && gain < 0.005) || (!up && gain > -0.005) {
+            return Err(ValidationError::OutOfReach {
+                target_pa,
+                found: format!(
+                    "the strength has saturated: {} (parameter bracket [{:.4e}, {:.4e}] reaches \
+                     at most {:.4e} Pa)",
+                    bracket_text(&steps),
+                    steps
+                        .iter()
+                        .map(|s| s.parameter)
+                        .fold(f64::INFINITY, f64::min),
+                    steps.iter().map(|s| s.parameter).fold(0.0, f64::max),
+                    steps
+                        .iter()
+                        .map(|s| s.tensile_strength_pa)
+                        .fold(0.0, f64::max)
+                ),
+            });
+        }
+        inner = next;
+    };
+    // Illinois on [inner, outer] with f = σ_t − target.
+    let (mut a, mut b) = (inner, outer);
+    let (mut fa, mut fb) = (
+        a.tensile_strength_pa - target_pa,
+        b.tensile_strength_pa - target_pa,
+    );
+    let mut kept: i8 = 0;
+    while steps.len() < max_runs {
+        let x = (a.parameter * fb - b.parameter * fa) / (fb - fa);
+        let c = eval(x, &mut steps)?;
+        if c.relative_error.abs() <= tolerance {
+            return Ok(steps);
+        }
+        let fc = c.tensile_strength_pa - target_pa;
+        if (fc > 0.0) == (fb > 0.0) {
+            // c replaces b; a is kept.
+            b = c;
+            fb = fc;
+            if kept == -1 {
+                fa *= 0.5;
             }
-            [.., last] if last.tensile_strength_pa > 0.0 => {
-                last.parameter * target_pa / last.tensile_strength_pa
+            kept = -1;
+        } else {
+            a = c;
+            fa = fc;
+            if kept == 1 {
+                fb *= 0.5;
             }
-            _ => 2.0 * x,
-        };
-        if !(x.is_finite() && x > 0.0) {
-            x = steps[steps.len() - 1].parameter / 2.0;
+            kept = 1;
         }
     }
     Err(ValidationError::NoResult(format!(
-        "calibration to {target_pa} Pa did not reach {tolerance} in {max_iterations} runs: {steps:?}"
+        "calibration to {target_pa:.4e} Pa did not reach {tolerance} in {max_runs} runs \
+         (bracket [{:.4e}, {:.4e}]): {}",
+        a.parameter.min(b.parameter),
+        a.parameter.max(b.parameter),
+        bracket_text(&steps)
     )))
 }
 
-/// Calibrates the bond normal strength σ̄ of `cfg` to a target tensile strength (2%
-/// tolerance target: iterations stop at 1%).
+/// Calibrates the bond normal strength σ̄ of `cfg` to a target tensile strength within
+/// `tolerance` (relative), in at most `max_runs` Brazilian runs. `first_pa`, when given, is
+/// the strength already measured at the configured σ̄ (that run is then not repeated, but
+/// it counts towards `max_runs`). `on_run(k, σ̄)` is called before run k (for progress).
 pub fn calibrate_normal_strength(
     cfg: &BrazilianConfig,
     target_pa: f64,
-    max_iterations: usize,
+    tolerance: f64,
+    max_runs: usize,
+    first_pa: Option<f64>,
+    mut on_run: impl FnMut(usize, f64),
 ) -> Result<Vec<CalibrationStep>> {
-    calibrate_secant(
+    let mut k = 0;
+    calibrate_bracketed(
         target_pa,
         cfg.bond.normal_strength_pa,
-        0.01,
-        max_iterations,
+        tolerance,
+        max_runs,
         |x| {
+            on_run(k, x);
+            k += 1;
+            if k == 1
+                && let Some(s) = first_pa
+            {
+                return Ok(s);
+            }
             let mut c = cfg.clone();
             c.bond.normal_strength_pa = x;
             Ok(run_brazilian(&c, |_, _| {})?.tensile_strength_pa)
@@ -132,15 +237,23 @@ pub enum Refinement {
     /// dt ∈ {4, 2, 1, 0.5} × the reference step: the configured `time_step_s`, else a
     /// quarter of the stable estimate (levels 1, ½, ¼, ⅛ × dt_c).
     TimeStep,
-    /// Three meshes: (rings, layers) = (4, 2), (5, 2), (7, 3).
+    /// The meshes of [`MESH_LEVELS`], coarsest first.
     Mesh,
+    /// Platen speed 1, ½, ¼ × the configured speed (the ramp time scaled with it, so the
+    /// ramp covers the same approach); the finest is the slowest.
+    Speed,
 }
 
+/// (rings, layers) of the mesh study, coarsest first: one family with the element aspect
+/// (t/layers)/(R/rings) = 2 throughout, 576 to 4608 elements (element volume 8× apart).
+pub const MESH_LEVELS: [(usize, usize); 4] = [(4, 2), (5, 2), (6, 3), (8, 4)];
+
 /// Runs the Brazilian test at each refinement level (coarsest first) and tabulates the
-/// peak force against the finest run.
+/// peak force against the finest run. `on_run(k, config)` is called before run k.
 pub fn run_convergence(
     cfg: &BrazilianConfig,
     refinement: Refinement,
+    mut on_run: impl FnMut(usize, &BrazilianConfig),
 ) -> Result<Vec<ConvergenceRow>> {
     let mut runs = Vec::new();
     match refinement {
@@ -156,19 +269,33 @@ pub fn run_convergence(
                     time_step_s: Some(factor * reference),
                     ..cfg.clone()
                 };
+                on_run(runs.len(), &c);
                 let r = run_brazilian(&c, |_, _| {})?;
                 runs.push((r.time_step_s, r.peak_force_n));
             }
         }
         Refinement::Mesh => {
-            for (rings, layers) in [(4, 2), (5, 2), (7, 3)] {
+            for (rings, layers) in MESH_LEVELS {
                 let c = BrazilianConfig {
                     rings,
                     layers,
                     ..cfg.clone()
                 };
+                on_run(runs.len(), &c);
                 let r = run_brazilian(&c, |_, _| {})?;
                 runs.push((r.elements as f64, r.peak_force_n));
+            }
+        }
+        Refinement::Speed => {
+            for factor in [1.0, 0.5, 0.25] {
+                let c = BrazilianConfig {
+                    platen_speed_m_s: factor * cfg.platen_speed_m_s,
+                    platen_ramp_s: cfg.platen_ramp_s / factor,
+                    ..cfg.clone()
+                };
+                on_run(runs.len(), &c);
+                let r = run_brazilian(&c, |_, _| {})?;
+                runs.push((c.platen_speed_m_s, r.peak_force_n));
             }
         }
     }
@@ -179,18 +306,41 @@ pub fn run_convergence(
 mod tests {
     use super::*;
 
-    /// A strength law σ_t = 0.8 x + 1e5 x²/σ̄ (mildly non-linear): the secant reaches a
-    /// 1% tolerance from Table 1's σ̄ within 5 evaluations, every step is reported.
+    /// A strength law σ_t = 0.8 x + 1e5 x²/σ̄ (mildly non-linear): the calibration reaches
+    /// a 1% tolerance from Table 1's σ̄ within 5 evaluations, up and down; every step is
+    /// reported.
     #[test]
-    fn secant_calibrates_a_smooth_law() {
+    fn calibrates_a_smooth_law_both_ways() {
         let law = |x: f64| Ok(0.8 * x + 1e5 * (x / 6e6).powi(2) * 6.0);
-        let steps = calibrate_secant(9e6, 6e6, 0.01, 8, law).unwrap();
-        let last = steps.last().unwrap();
-        assert!(last.relative_error.abs() <= 0.01, "{steps:?}");
-        assert!(steps.len() <= 5 && steps.len() >= 2, "{steps:?}");
-        assert!(calibrate_secant(-1.0, 6e6, 0.01, 8, law).is_err());
-        // A law that cannot reach the target reports failure, not a silent best guess.
-        assert!(calibrate_secant(9e6, 6e6, 0.01, 6, |_| Ok(1e6)).is_err());
+        for target in [9e6, 2e6] {
+            let steps = calibrate_bracketed(target, 6e6, 0.01, 8, law).unwrap();
+            let last = steps.last().unwrap();
+            assert!(last.relative_error.abs() <= 0.01, "{steps:?}");
+            assert!(steps.len() <= 5 && steps.len() >= 2, "{steps:?}");
+        }
+        assert!(calibrate_bracketed(-1.0, 6e6, 0.01, 8, law).is_err());
+    }
+
+    /// A staircase that saturates (the shape the energy cap gives σ_t(σ̄): rising, flat
+    /// steps, a plateau at 10 MPa): targets on the rise are met in ≤ 8 runs; a target above
+    /// the plateau is `OutOfReach`, and the message gives the bracket and the plateau.
+    #[test]
+    fn brackets_a_saturating_staircase() {
+        let law = |x: f64| Ok((0.9 * x).min(10e6) - (x % 0.3e6) * 0.05);
+        for target in [4e6, 8e6, 9.5e6] {
+            let steps = calibrate_bracketed(target, 6e6, 0.015, 8, law).unwrap();
+            assert!(
+                steps.last().unwrap().relative_error.abs() <= 0.015,
+                "{steps:?}"
+            );
+        }
+        let err = calibrate_bracketed(12e6, 6e6, 0.015, 8, law).unwrap_err();
+        assert!(matches!(err, ValidationError::OutOfReach { .. }), "{err}");
+        let text = err.to_string();
+        assert!(
+            text.contains("saturated") && text.contains("1.2000e7"),
+            "{text}"
+        );
     }
 
     /// Relative errors against the last (finest) run.

@@ -3,9 +3,9 @@
 use krossa_validation::{BrazilianConfig, ValidationError, run_brazilian};
 
 /// A 72-element disc (rings 2, layers 1) with a weak bond (σ̄ = 1 MPa, C = 5 MPa) so the
-/// peak comes early, platens at 1 m/s: the force rises, peaks and falls below 30% of the
-/// peak (the run stops there, before `max_approach_m`); bonds have broken and the disc
-/// is in at least two pieces; σ_t = 2F/(πDt) exactly as reported; the run is
+/// peak comes early, platens at 1 m/s: the force rises from near zero (no impact), peaks
+/// and falls below 30% of the peak with the disc split (the run stops there, before
+/// `max_approach_m`); bonds have broken and the disc is in at least two pieces; σ_t = 2F/(πDt) exactly as reported; the run is
 /// quasi-static at the peak (kinetic / elastic energy < 0.1).
 #[test]
 fn small_disc_splits_past_its_peak() {
@@ -40,8 +40,12 @@ fn small_disc_splits_past_its_peak() {
         "{}",
         r.kinetic_to_elastic_at_peak
     );
-    // The curve starts at zero force and rises before the peak.
-    assert_eq!(r.curve[0].1, 0.0);
+    // The platens start in contact at rest: no impact spike, the curve starts near zero
+    // and rises before the peak.
+    assert!(r.curve[0].1 < 0.05 * r.peak_force_n, "{:?}", &r.curve[..3]);
+    // Stopped by the rule, so past the global peak: the disc is split in two.
+    assert!(r.split, "{:?}", r.largest_fragment_mass_fractions);
+    assert!(r.largest_fragment_mass_fractions[1] >= 0.3);
     let peak_at = r.curve.iter().position(|c| c.1 == r.peak_force_n).unwrap();
     assert!(r.curve[peak_at / 2].1 < r.peak_force_n);
 }

@@ -1,24 +1,28 @@
-//! `krossa brazilian`: the Brazilian disc test (force-displacement curve, tensile
-//! strength, broken bonds, fragments, VTK frames), optional calibration of the bond normal
-//! strength to a target tensile strength, and time-step or mesh convergence tables.
+//! `krossa brazilian`: the Brazilian disc test (force-displacement curve with measured
+//! curves overlaid, tensile strength, the failure census, fragments, a picture of the
+//! crack pattern, VTK frames), optional calibration of the bond normal strength to a
+//! target tensile strength, and time-step, mesh or platen-speed convergence tables.
 
 use crate::output::OutDir;
-use crate::plot::{LinePlot, Series, render};
-use anyhow::{Context, Result};
+use crate::plot::{LinePlot, PALETTE, PolygonMap, Series, render};
+use anyhow::{Context, Result, bail};
 use krossa_validation::{
-    BrazilianConfig, BrazilianResult, ConvergenceRow, Refinement, calibrate_normal_strength,
-    run_brazilian, run_convergence,
+    BrazilianConfig, BrazilianResult, ConvergenceRow, FailureCensus, Refinement,
+    calibrate_normal_strength, run_brazilian, run_convergence,
 };
+use plotters::style::RGBColor;
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Which convergence study to run.
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
 pub enum ConvergenceArg {
     /// dt ∈ {4, 2, 1, 0.5} × the reference step.
     Dt,
-    /// Three element sizes.
+    /// Four element sizes (576 to 4608 elements, one aspect ratio).
     Mesh,
+    /// Platen speed 1, ½, ¼ × the configured speed.
+    Speed,
 }
 
 /// Arguments of `krossa brazilian`.
@@ -31,6 +35,16 @@ pub struct BrazilianArgs {
     /// Calibrate the bond normal strength so that the tensile strength is this value, Pa.
     #[arg(long)]
     pub calibrate_to_pa: Option<f64>,
+    /// Relative tolerance of the calibration.
+    #[arg(long, default_value_t = 0.015)]
+    pub tolerance: f64,
+    /// Most Brazilian runs a calibration may take (the first run included).
+    #[arg(long, default_value_t = 8)]
+    pub max_runs: usize,
+    /// Measured curve(s) to overlay: CSV with columns `displacement_m,force_n` (`#` lines
+    /// are comments); may be given several times.
+    #[arg(long)]
+    pub experiment: Vec<PathBuf>,
     /// Run a convergence study in the time step or the element size.
     #[arg(long, value_enum)]
     pub convergence: Option<ConvergenceArg>,
@@ -55,6 +69,74 @@ fn read_config(args: &BrazilianArgs) -> Result<BrazilianConfig> {
     Ok(cfg)
 }
 
+/// A measured curve: `(displacement m, force N)` rows and its name (the file stem).
+struct Experiment {
+    name: String,
+    rows: Vec<(f64, f64)>,
+}
+
+/// Reads a measured curve (`displacement_m,force_n`, `#` comment lines, any column
+/// order); errors name the file and its line (comment and blank lines counted).
+fn read_experiment(path: &Path) -> Result<Experiment> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read experiment curve {}", path.display()))?;
+    let file = path.display();
+    let mut header: Option<(usize, usize)> = None;
+    let mut rows = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let n = i + 1;
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        let Some((d, f)) = header else {
+            let find = |name: &str| cells.iter().position(|c| *c == name);
+            match (find("displacement_m"), find("force_n")) {
+                (Some(d), Some(f)) => header = Some((d, f)),
+                (d, _) => bail!(
+                    "{file}:{n}: expected a header with columns `displacement_m` and `force_n`,                      found `{line}` (missing `{}`)",
+                    if d.is_none() {
+                        "displacement_m"
+                    } else {
+                        "force_n"
+                    }
+                ),
+            }
+            continue;
+        };
+        let cell = |k: usize, name: &str| -> Result<f64> {
+            let c = cells.get(k).with_context(|| {
+                format!("{file}:{n}: the row has {} cells, no `{name}`", cells.len())
+            })?;
+            let v: f64 = c
+                .parse()
+                .with_context(|| format!("{file}:{n}: `{name}` = `{c}` is not a number"))?;
+            if !v.is_finite() {
+                bail!("{file}:{n}: `{name}` = {c}: expected a finite number");
+            }
+            Ok(v)
+        };
+        rows.push((cell(d, "displacement_m")?, cell(f, "force_n")?));
+    }
+    if header.is_none() {
+        bail!("{file}: no header line `displacement_m,force_n`");
+    }
+    if rows.is_empty() {
+        bail!("{file}: no data rows after the header");
+    }
+    Ok(Experiment {
+        name: path
+            .file_stem()
+            .map_or_else(|| file.to_string(), |s| s.to_string_lossy().into_owned()),
+        rows,
+    })
+}
+
+fn census_json(c: &FailureCensus) -> serde_json::Value {
+    serde_json::to_value(c).unwrap_or(serde_json::Value::Null)
+}
+
 fn summary_json(cfg: &BrazilianConfig, r: &BrazilianResult) -> serde_json::Value {
     serde_json::json!({
         "peak_force_n": r.peak_force_n,
@@ -63,10 +145,17 @@ fn summary_json(cfg: &BrazilianConfig, r: &BrazilianResult) -> serde_json::Value
         "diameter_m": r.diameter_m,
         "thickness_m": r.thickness_m,
         "broken_bonds": r.broken_bonds,
-        "snap_back_springs": r.snap_back_springs,
-        "damage_broken_springs": r.damage_broken_springs,
+        "broken_springs": r.broken_springs,
+        "tension_onsets": r.tension_onsets,
+        "shear_onsets": r.shear_onsets,
+        "energy_cap_onsets": r.energy_cap_onsets,
         "fragments": r.fragments,
         "large_fragments": r.large_fragments,
+        "largest_fragment_mass_fractions": r.largest_fragment_mass_fractions,
+        "split": r.split,
+        "census_at_peak": census_json(&r.census_at_peak),
+        "census_after_peak": r.census_after_peak.as_ref().map(census_json),
+        "census_at_end": census_json(&r.census_at_end),
         "kinetic_to_elastic_at_peak": r.kinetic_to_elastic_at_peak,
         "elements": r.elements,
         "time_step_s": r.time_step_s,
@@ -76,6 +165,7 @@ fn summary_json(cfg: &BrazilianConfig, r: &BrazilianResult) -> serde_json::Value
         "element_steps_per_s": r.element_steps_per_s(),
         "normal_strength_pa": cfg.bond.normal_strength_pa,
         "platen_speed_m_s": cfg.platen_speed_m_s,
+        "platen_ramp_s": cfg.platen_ramp_s,
     })
 }
 
@@ -87,6 +177,7 @@ fn write_convergence(
     let column = match kind {
         ConvergenceArg::Dt => "time_step_s",
         ConvergenceArg::Mesh => "elements",
+        ConvergenceArg::Speed => "platen_speed_m_s",
     };
     let mut csv = format!("{column},peak_force_n,relative_error\n");
     for r in rows {
@@ -110,6 +201,7 @@ fn write_convergence(
             x_label: match kind {
                 ConvergenceArg::Dt => "time step (s)".into(),
                 ConvergenceArg::Mesh => "elements".into(),
+                ConvergenceArg::Speed => "platen speed (m/s)".into(),
             },
             y_label: "relative error of the peak force".into(),
             series: vec![Series {
@@ -124,9 +216,111 @@ fn write_convergence(
     )
 }
 
+/// The crack pattern: every element's core projected on the disc plane, the largest
+/// fragments in the palette's colours, the rest grey; back layers first.
+fn crack_picture(out: &mut OutDir, cfg: &BrazilianConfig, r: &BrazilianResult) -> Result<()> {
+    let mut order: Vec<usize> = (0..r.final_elements.len()).collect();
+    order.sort_by(|&a, &b| r.final_elements[a].z_m.total_cmp(&r.final_elements[b].z_m));
+    let grey = RGBColor(190, 190, 190);
+    let colour = |rank: usize| PALETTE.get(rank).copied().unwrap_or(grey);
+    let polygons = order
+        .iter()
+        .map(|&i| {
+            let e = &r.final_elements[i];
+            (
+                e.polygon_m
+                    .iter()
+                    .map(|p| (p[0] * 1e3, p[1] * 1e3))
+                    .collect(),
+                colour(e.fragment_rank.min(PALETTE.len())),
+            )
+        })
+        .collect();
+    let mut legend: Vec<(RGBColor, String)> = r
+        .largest_fragment_mass_fractions
+        .iter()
+        .take(PALETTE.len())
+        .enumerate()
+        .map(|(k, f)| {
+            (
+                PALETTE[k],
+                format!("fragment {} ({:.1} % of the mass)", k + 1, 100.0 * f),
+            )
+        })
+        .collect();
+    if r.fragments > PALETTE.len() {
+        legend.push((
+            grey,
+            format!("{} smaller fragments", r.fragments - PALETTE.len()),
+        ));
+    }
+    render(
+        out,
+        "crack_pattern",
+        &PolygonMap {
+            title: format!(
+                "Brazilian disc D = {} mm after {:.2} mm of approach: {} fragments{}",
+                cfg.diameter_m * 1e3,
+                r.curve.last().map_or(0.0, |c| c.0 * 1e3),
+                r.fragments,
+                if r.split { ", split" } else { "" }
+            ),
+            x_label: "x (mm)".into(),
+            y_label: "y (mm), the loading axis".into(),
+            polygons,
+            legend,
+        },
+    )
+}
+
+fn print_census(label: &str, c: &FailureCensus) {
+    let parts: Vec<String> = c
+        .regions
+        .iter()
+        .map(|g| {
+            format!(
+                "{} {}/{}/{} softening, {}/{}/{} broken",
+                g.region,
+                g.softening.tension,
+                g.softening.shear,
+                g.softening.energy_cap,
+                g.broken.tension,
+                g.broken.shear,
+                g.broken.energy_cap
+            )
+        })
+        .collect();
+    println!(
+        "  {label} ({:.3} mm, {:.0} N; tension/shear/energy-cap onsets): {}",
+        c.approach_m * 1e3,
+        c.force_n,
+        parts.join("; ")
+    );
+}
+
 /// Runs `krossa brazilian`.
 pub fn run(args: &BrazilianArgs) -> Result<()> {
     let cfg = read_config(args)?;
+    // Every input is checked before anything runs or is written.
+    let experiments = args
+        .experiment
+        .iter()
+        .map(|p| read_experiment(p))
+        .collect::<Result<Vec<_>>>()?;
+    if let Some(t) = args.calibrate_to_pa
+        && !(t.is_finite() && t > 0.0)
+    {
+        bail!("--calibrate-to-pa {t}: expected a finite tensile strength > 0 (Pa)");
+    }
+    if !(args.tolerance > 0.0 && args.tolerance < 0.5) {
+        bail!(
+            "--tolerance {}: expected a value in (0, 0.5)",
+            args.tolerance
+        );
+    }
+    if args.max_runs < 2 {
+        bail!("--max-runs {}: expected at least 2", args.max_runs);
+    }
     let mut out = OutDir::new(&args.out)?;
     let mut frames: Vec<(f64, String)> = Vec::new();
     let mut frame_error: Option<anyhow::Error> = None;
@@ -153,6 +347,26 @@ pub fn run(args: &BrazilianArgs) -> Result<()> {
     out.add_json("summary.json", &summary_json(&cfg, &r))?;
     let d_mm: Vec<f64> = r.curve.iter().map(|c| c.0 * 1e3).collect();
     let f_kn: Vec<f64> = r.curve.iter().map(|c| c.1 * 1e-3).collect();
+    let measured: Vec<(String, Vec<f64>, Vec<f64>)> = experiments
+        .iter()
+        .map(|e| {
+            (
+                format!("measured: {}", e.name),
+                e.rows.iter().map(|r| r.0 * 1e3).collect(),
+                e.rows.iter().map(|r| r.1 * 1e-3).collect(),
+            )
+        })
+        .collect();
+    let mut series = vec![Series {
+        name: "simulated platen force".into(),
+        x: &d_mm,
+        y: &f_kn,
+    }];
+    series.extend(measured.iter().map(|(name, x, y)| Series {
+        name: name.clone(),
+        x,
+        y,
+    }));
     render(
         &mut out,
         "curve",
@@ -165,11 +379,7 @@ pub fn run(args: &BrazilianArgs) -> Result<()> {
             ),
             x_label: "platen approach (mm)".into(),
             y_label: "force (kN)".into(),
-            series: vec![Series {
-                name: "platen force".into(),
-                x: &d_mm,
-                y: &f_kn,
-            }],
+            series,
             hlines: vec![(
                 r.peak_force_n * 1e-3,
                 format!("peak {:.2} kN", r.peak_force_n * 1e-3),
@@ -177,17 +387,31 @@ pub fn run(args: &BrazilianArgs) -> Result<()> {
             ..Default::default()
         },
     )?;
+    crack_picture(&mut out, &cfg, &r)?;
     println!(
-        "peak force {:.1} N at {:.3} mm: tensile strength {:.3} MPa; {} bonds broken ({} springs by snap-back), {} fragments ({} with >= 5% of the mass); kinetic/elastic energy at the peak {:.2e}",
+        "peak force {:.1} N at {:.3} mm: tensile strength {:.3} MPa; {} bonds broken; onsets {} tension, {} shear, {} energy cap; {} fragments, largest {}{}; kinetic/elastic energy at the peak {:.2e}",
         r.peak_force_n,
         r.peak_displacement_m * 1e3,
         r.tensile_strength_pa * 1e-6,
         r.broken_bonds,
-        r.snap_back_springs,
+        r.tension_onsets,
+        r.shear_onsets,
+        r.energy_cap_onsets,
         r.fragments,
-        r.large_fragments,
+        r.largest_fragment_mass_fractions
+            .iter()
+            .take(3)
+            .map(|f| format!("{:.1} %", 100.0 * f))
+            .collect::<Vec<_>>()
+            .join(", "),
+        if r.split { " (split)" } else { " (not split)" },
         r.kinetic_to_elastic_at_peak
     );
+    print_census("at the peak", &r.census_at_peak);
+    if let Some(c) = &r.census_after_peak {
+        print_census("after the peak", c);
+    }
+    print_census("at the end", &r.census_at_end);
     println!(
         "{} elements, dt {:.3e} s (stable {:.3e} s), {} steps in {:.1} s: {:.3e} element-steps/s",
         r.elements,
@@ -198,7 +422,25 @@ pub fn run(args: &BrazilianArgs) -> Result<()> {
         r.element_steps_per_s()
     );
     if let Some(target) = args.calibrate_to_pa {
-        let steps = calibrate_normal_strength(&cfg, target, 8)?;
+        // The run above is the calibration's first point.
+        let first = r.tensile_strength_pa;
+        let steps = calibrate_normal_strength(
+            &cfg,
+            target,
+            args.tolerance,
+            args.max_runs,
+            Some(first),
+            |k, x| {
+                if k > 0 {
+                    eprintln!(
+                        "calibration run {}/{} at most: normal strength {:.4} MPa",
+                        k + 1,
+                        args.max_runs,
+                        x * 1e-6
+                    );
+                }
+            },
+        )?;
         let mut csv =
             String::from("iteration,normal_strength_pa,tensile_strength_pa,relative_error\n");
         for (k, s) in steps.iter().enumerate() {
@@ -218,11 +460,28 @@ pub fn run(args: &BrazilianArgs) -> Result<()> {
         out.add_json("calibration.json", &steps)?;
     }
     if let Some(kind) = args.convergence {
+        let levels = match kind {
+            ConvergenceArg::Dt => 4,
+            ConvergenceArg::Mesh => krossa_validation::MESH_LEVELS.len(),
+            ConvergenceArg::Speed => 3,
+        };
         let rows = run_convergence(
             &cfg,
             match kind {
                 ConvergenceArg::Dt => Refinement::TimeStep,
                 ConvergenceArg::Mesh => Refinement::Mesh,
+                ConvergenceArg::Speed => Refinement::Speed,
+            },
+            |k, c| {
+                eprintln!(
+                    "convergence run {}/{levels}: rings {}, layers {}, platen speed {} m/s, dt {}",
+                    k + 1,
+                    c.rings,
+                    c.layers,
+                    c.platen_speed_m_s,
+                    c.time_step_s
+                        .map_or_else(|| "auto".to_string(), |dt| format!("{dt:.3e} s"))
+                );
             },
         )?;
         println!("parameter,peak_force_n,relative_error");
