@@ -63,6 +63,22 @@ pub enum GeometryError {
         /// The valid range.
         expected: &'static str,
     },
+    /// No mesh of the hull met the element count asked of [`crate::mesh_convex_to_count`]
+    /// within ±10 %: the count is outside what the hull can be meshed to (too few for its
+    /// vertices, or too many for the finest lattice), or the search found no count near it.
+    #[error(
+        "elements = {requested} is not reachable for this rock within ±10 %: the nearest mesh has {nearest} elements (relative element size {relative_element_size:.4}, {tries} meshes tried)"
+    )]
+    ElementCountUnreachable {
+        /// The element count asked for.
+        requested: usize,
+        /// The element count of the nearest mesh found.
+        nearest: usize,
+        /// The relative element size that gave the nearest mesh.
+        relative_element_size: f64,
+        /// Meshes tried.
+        tries: usize,
+    },
     /// A surface is not closed or not consistently oriented (its signed volume is not positive).
     #[error("surface is not a closed, outward-oriented solid: signed volume {volume_m3:e} m^3")]
     NotASolid {

@@ -652,20 +652,41 @@ pub enum MshVersion {
     V4_1,
 }
 
-/// Writes MSH ASCII: every tetrahedron (type 4) and the given triangles (type 2).
+/// Physical group of the boundary triangles in written MSH files: `(dimension, tag, name)`.
+const MSH_SURFACE_GROUP: (u8, u8, &str) = (2, 1, "surface");
+/// Physical group of the tetrahedra in written MSH files: `(dimension, tag, name)`.
+const MSH_ROCK_GROUP: (u8, u8, &str) = (3, 2, "rock");
+
+/// Writes MSH ASCII: every tetrahedron (type 4) and the given triangles (type 2), with
+/// physical groups (see [`msh_string`]).
 pub fn write_msh(path: &Path, mesh: &MshMesh, version: MshVersion) -> Result<()> {
     std::fs::write(path, msh_string(mesh, version)).map_err(|e| io_err(path, e))
 }
 
 /// The MSH ASCII text of a mesh (node and element tags start at 1).
+///
+/// Both versions carry `$PhysicalNames` with a volume group `"rock"` (dimension 3,
+/// physical tag 2) holding the tetrahedra and a surface group `"surface"` (dimension 2,
+/// physical tag 1) holding the triangles, so gmsh and meshio show the rock and its
+/// boundary by name. MSH 4.1 has one surface entity (tag 1, physical tag 1) and one volume
+/// entity (tag 1, physical tag 2, bounded by surface 1); every node is listed under the
+/// volume entity (gmsh resolves node tags globally). MSH 2.2 gives each element the tags
+/// `PHYSICAL ELEMENTARY` = `1 1` (triangles) or `2 1` (tetrahedra).
 pub fn msh_string(mesh: &MshMesh, version: MshVersion) -> String {
     let nodes = &mesh.tet_mesh.nodes;
     let tets = &mesh.tet_mesh.tets;
     let tris = &mesh.triangles;
+    let (surface_dim, surface_tag, surface_name) = MSH_SURFACE_GROUP;
+    let (rock_dim, rock_tag, rock_name) = MSH_ROCK_GROUP;
+    let physical_names = format!(
+        "$PhysicalNames\n2\n{surface_dim} {surface_tag} \"{surface_name}\"\n{rock_dim} {rock_tag} \"{rock_name}\"\n$EndPhysicalNames\n"
+    );
     let mut s = String::with_capacity(64 * (nodes.len() + tets.len()));
     match version {
         MshVersion::V2_2 => {
-            s.push_str("$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n");
+            s.push_str("$MeshFormat\n2.2 0 8\n$EndMeshFormat\n");
+            s.push_str(&physical_names);
+            s.push_str("$Nodes\n");
             let _ = writeln!(s, "{}", nodes.len());
             for (i, p) in nodes.iter().enumerate() {
                 let _ = writeln!(s, "{} {:e} {:e} {:e}", i + 1, p[0], p[1], p[2]);
@@ -674,13 +695,19 @@ pub fn msh_string(mesh: &MshMesh, version: MshVersion) -> String {
             let _ = writeln!(s, "{}", tris.len() + tets.len());
             let mut id = 1;
             for t in tris {
-                let _ = writeln!(s, "{id} 2 2 1 1 {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1);
+                let _ = writeln!(
+                    s,
+                    "{id} 2 2 {surface_tag} 1 {} {} {}",
+                    t[0] + 1,
+                    t[1] + 1,
+                    t[2] + 1
+                );
                 id += 1;
             }
             for t in tets {
                 let _ = writeln!(
                     s,
-                    "{id} 4 2 1 1 {} {} {} {}",
+                    "{id} 4 2 {rock_tag} 1 {} {} {} {}",
                     t[0] + 1,
                     t[1] + 1,
                     t[2] + 1,
@@ -702,13 +729,17 @@ pub fn msh_string(mesh: &MshMesh, version: MshVersion) -> String {
             if nodes.is_empty() {
                 (lo, hi) = ([0.0; 3], [0.0; 3]);
             }
-            s.push_str("$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Entities\n0 0 1 1\n");
+            s.push_str("$MeshFormat\n4.1 0 8\n$EndMeshFormat\n");
+            s.push_str(&physical_names);
+            s.push_str("$Entities\n0 0 1 1\n");
             let bbox = format!(
                 "{:e} {:e} {:e} {:e} {:e} {:e}",
                 lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]
             );
-            let _ = writeln!(s, "1 {bbox} 0 0");
-            let _ = writeln!(s, "1 {bbox} 0 1 1");
+            // Surface 1: one physical tag, no bounding curves. Volume 1: one physical
+            // tag, bounded by surface 1.
+            let _ = writeln!(s, "1 {bbox} 1 {surface_tag} 0");
+            let _ = writeln!(s, "1 {bbox} 1 {rock_tag} 1 1");
             s.push_str("$EndEntities\n$Nodes\n");
             let n = nodes.len();
             let _ = writeln!(s, "1 {n} 1 {n}");

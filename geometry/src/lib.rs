@@ -9,7 +9,7 @@
 //! | `types` | [`TetMesh`] (nodes + positively oriented tetrahedra), [`ConvexPolyhedron`], [`TriMesh`] |
 //! | `mass` | volume, centroid, inertia about the centroid, principal moments/axes ([`MassProperties`]) |
 //! | `hull` | exact-predicate quickhull ([`convex_hull`]), tolerance and vertex-budget hulls for scans |
-//! | `mesher` (+ `delaunay`, `improve`) | [`mesh_convex`]: Delaunay + BCC interior lattice + flips/smoothing/Steiner repair |
+//! | `mesher` (+ `delaunay`, `improve`) | [`mesh_convex`]: Delaunay + BCC interior lattice + flips/smoothing/Steiner repair; [`mesh_convex_to_count`]: the same to a target element count |
 //! | `dilation` | element cores shrunk by r_d about the incentre ([`dilate`]) |
 //! | `adjacency` | shared faces (bonds) and boundary faces ([`face_adjacency`]) |
 //! | `rock` | seeded crushed-aggregate generator ([`generate_rock`]), feed PSD sampler |
@@ -68,8 +68,9 @@ pub use mass::{
     tetrahedron_mass_properties,
 };
 pub use mesher::{
-    MeshOptions, MeshQuality, circumradius, equivalent_diameter, mesh_convex, mesh_many,
-    mesh_quality, radius_ratio,
+    CountedMesh, ELEMENT_COUNT_TOLERANCE, MAX_ELEMENT_COUNT, MeshOptions, MeshQuality,
+    circumradius, equivalent_diameter, mesh_convex, mesh_convex_to_count, mesh_many,
+    mesh_many_to_count, mesh_quality, radius_ratio,
 };
 pub use predicates::{insphere, orient3d};
 pub use rock::{RockShape, SizeDistribution, fair_hull, generate_rock, principal_extents};

@@ -1,4 +1,4 @@
-//! Tetrahedral meshing of a convex polyhedron to a relative element size.
+//! Tetrahedral meshing of a convex polyhedron to a relative element size or an element count.
 //!
 //! **Relative element size** (PHYSICS.md's definition): `l_e = mean_e d_e / D`, with `d_e`
 //! the equivalent-sphere diameter `(6 V_e / π)^{1/3}` of element e and `D` that of the
@@ -29,6 +29,11 @@
 //! surface, fixed by the hull vertices, makes the figure vary from rock to rock; it is
 //! reported per mesh).
 //!
+//! **Element count.** [`mesh_convex_to_count`] meshes to a target count N instead (the
+//! paper's n_b = 123 per rock, which l_e = 0.22 cannot give under the equivalent-diameter
+//! reading): a deterministic, bounded search over l_e that meets N within ±10 % or fails
+//! with the nearest count found.
+//!
 //! **Radius ratio** `ρ = 3 r_in / R_circ` (1 for the regular tetrahedron, 0 for a flat one).
 //!
 //! **Invariant:** no inverted or flat element (exact orientation); the element volumes
@@ -47,13 +52,18 @@ use crate::types::{ConvexPolyhedron, Point, TetMesh, cross, dot, norm, signed_te
 /// Options of [`mesh_convex`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MeshOptions {
-    /// Target relative element size l_e, in (0, 1).
+    /// Target relative element size l_e, in (0, 1) (searched, so ignored, by
+    /// [`mesh_convex_to_count`]).
     pub relative_element_size: f64,
     /// Radius ratio below which the sliver repair acts (default 0.12, above the 0.1 floor
     /// asked of generated rocks).
     pub min_radius_ratio: f64,
     /// Seed of the lattice offset.
     pub seed: u64,
+    /// Smallest element inradius wanted, m (default 0): set it to the dilation radius r_d
+    /// so that the choice among the lattice offsets tried prefers meshes whose every core
+    /// survives the dilation, and the count search counts a thinner mesh as failing.
+    pub min_inradius_m: f64,
 }
 
 impl Default for MeshOptions {
@@ -62,6 +72,7 @@ impl Default for MeshOptions {
             relative_element_size: 0.22,
             min_radius_ratio: 0.12,
             seed: 0,
+            min_inradius_m: 0.0,
         }
     }
 }
@@ -83,6 +94,8 @@ pub struct MeshQuality {
     pub min_radius_ratio: f64,
     /// Mean radius ratio.
     pub mean_radius_ratio: f64,
+    /// Smallest element inradius, m (a core dilated by r_d needs r_d below it).
+    pub min_inradius_m: f64,
     /// l_e as measured: mean over elements of (6 V_e / π)^{1/3} / D.
     pub mean_relative_element_size: f64,
     /// Mean over elements of 0.608 h̄_e / D, h̄_e the element's mean edge length.
@@ -118,6 +131,7 @@ pub fn mesh_quality(mesh: &TetMesh, hull_volume_m3: f64) -> MeshQuality {
     let d_rock = equivalent_diameter(hull_volume_m3);
     let mut volume = 0.0;
     let mut min_rr = f64::INFINITY;
+    let mut min_inradius = f64::INFINITY;
     let mut sum_rr = 0.0;
     let mut sum_size = 0.0;
     let mut sum_edge = 0.0;
@@ -132,6 +146,7 @@ pub fn mesh_quality(mesh: &TetMesh, hull_volume_m3: f64) -> MeshQuality {
         volume += v;
         let rr = radius_ratio(&p);
         min_rr = min_rr.min(rr);
+        min_inradius = min_inradius.min(tet_incentre(&p).1);
         sum_rr += rr;
         sum_size += equivalent_diameter(v.max(0.0)) / d_rock;
     }
@@ -144,6 +159,11 @@ pub fn mesh_quality(mesh: &TetMesh, hull_volume_m3: f64) -> MeshQuality {
         relative_volume_error: (volume - hull_volume_m3).abs() / hull_volume_m3,
         min_radius_ratio: if mesh.tets.is_empty() { 0.0 } else { min_rr },
         mean_radius_ratio: sum_rr / n,
+        min_inradius_m: if mesh.tets.is_empty() {
+            0.0
+        } else {
+            min_inradius
+        },
         mean_relative_element_size: sum_size / n,
         mean_relative_edge_diameter: sum_edge / n,
     }
@@ -253,6 +273,11 @@ fn facet_points(hull: &ConvexPolyhedron, planes: &[(Point, f64)], a: f64) -> Vec
     out
 }
 
+/// Whether a mesh meets the options' radius-ratio target and inradius floor.
+fn passes_quality(q: &MeshQuality, options: &MeshOptions) -> bool {
+    q.min_radius_ratio >= options.min_radius_ratio && q.min_inradius_m > options.min_inradius_m
+}
+
 /// Tetrahedral mesh of a convex polyhedron (see the module docs for the method).
 ///
 /// Errors: `relative_element_size` outside (0, 1), a degenerate hull, or an internal
@@ -299,9 +324,12 @@ pub fn mesh_convex(
             )));
         }
         let pass = q.min_radius_ratio >= options.min_radius_ratio;
+        // Better: thick enough for the dilation first, then the larger worst radius ratio
+        // (the inradius floor only ranks the offsets tried; it does not ask for more).
+        let thick = |q: &MeshQuality| q.min_inradius_m > options.min_inradius_m;
         if best
             .as_ref()
-            .is_none_or(|(_, b)| q.min_radius_ratio > b.min_radius_ratio)
+            .is_none_or(|(_, b)| (thick(&q), q.min_radius_ratio) > (thick(b), b.min_radius_ratio))
         {
             best = Some((mesh, q));
         }
@@ -310,6 +338,188 @@ pub fn mesh_convex(
         }
     }
     best.ok_or_else(|| GeometryError::Meshing("no mesh produced".into()))
+}
+
+/// Largest element count [`mesh_convex_to_count`] accepts: beyond it Bowyer-Watson on
+/// one rock takes minutes and the request is far from any DEM rock (the paper's is 123).
+pub const MAX_ELEMENT_COUNT: usize = 100_000;
+
+/// Relative tolerance within which [`mesh_convex_to_count`] must meet the count (±10 %).
+pub const ELEMENT_COUNT_TOLERANCE: f64 = 0.10;
+
+/// The count search stops at the first mesh within this relative distance of the count
+/// (or one element, whichever is more) that passes the quality targets.
+const COUNT_STOP_TOLERANCE: f64 = 0.04;
+
+/// Most meshes tried by the count search.
+const COUNT_SEARCH_TRIES: usize = 14;
+
+/// Range of the lattice parameter l_e searched for a count.
+const COUNT_SEARCH_LE: (f64, f64) = (0.005, 0.95);
+
+/// Element count of generated rocks against l_e, fitted at l_e = 0.22 and 0.12:
+/// `N ≈ COUNT_SURFACE + COUNT_PER_CUBE / l_e³` (the hull vertices and facet points give a
+/// floor); the first guess of the count search inverts it.
+const COUNT_PER_CUBE: f64 = 0.41;
+/// See [`COUNT_PER_CUBE`].
+const COUNT_SURFACE: f64 = 36.0;
+
+/// A mesh sized by its element count, from [`mesh_convex_to_count`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct CountedMesh {
+    /// The mesh.
+    pub mesh: TetMesh,
+    /// Its quality figures (`quality.elements` is the achieved count).
+    pub quality: MeshQuality,
+    /// The element count asked for.
+    pub requested_elements: usize,
+    /// The relative element size l_e given to [`mesh_convex`] that produced this mesh
+    /// (the mesher's lattice parameter, not a measurement: see
+    /// [`MeshQuality::mean_relative_element_size`] for that).
+    pub relative_element_size: f64,
+    /// Meshes the search made, this one included.
+    pub tries: usize,
+}
+
+impl CountedMesh {
+    /// `(achieved − requested) / requested`.
+    pub fn relative_count_error(&self) -> f64 {
+        (self.quality.elements as f64 - self.requested_elements as f64)
+            / self.requested_elements as f64
+    }
+}
+
+/// Tetrahedral mesh of a convex polyhedron with about `elements` elements: meets the
+/// count within [`ELEMENT_COUNT_TOLERANCE`] (±10 %) or fails.
+///
+/// **Search.** [`mesh_convex`] has no direct count control (the count of a Delaunay mesh
+/// of a lattice is a step function of the spacing, not monotone in detail), so the
+/// relative element size `options.relative_element_size` is ignored and l_e is searched:
+/// the first guess inverts `N ≈ 36 + 0.41 / l_e³` (generated rocks), then secant steps on `ln N(ln l_e)` (slope
+/// clamped to [−6, −1], −3 when two counts are equal) inside the bracket of the l_e values
+/// that gave too many and too few elements (geometric bisection when a step leaves it), at
+/// most 14 meshes. It stops at the first mesh within 4 % of the count (or one element)
+/// that passes the quality targets (radius ratio, and inradius above
+/// `options.min_inradius_m`: set it to r_d); otherwise the kept mesh is, among those within
+/// ±10 %, the one that passes them with the count nearest N (ties: the first found), else
+/// the nearest count. Every step is a pure function of the hull, N and the
+/// options, so the result is deterministic.
+///
+/// Errors: `elements` = 0 or above [`MAX_ELEMENT_COUNT`]
+/// ([`GeometryError::InvalidParameter`] naming `elements`), a count outside the hull's
+/// reachable range or not met within ±10 % ([`GeometryError::ElementCountUnreachable`],
+/// with the nearest count found), and [`mesh_convex`]'s errors.
+pub fn mesh_convex_to_count(
+    hull: &ConvexPolyhedron,
+    elements: usize,
+    options: &MeshOptions,
+) -> Result<CountedMesh> {
+    if elements == 0 || elements > MAX_ELEMENT_COUNT {
+        return Err(GeometryError::InvalidParameter {
+            name: "elements",
+            value: elements as f64,
+            expected: "an element count between 1 and 100000",
+        });
+    }
+    let target = elements as f64;
+    let (le_min, le_max) = COUNT_SEARCH_LE;
+    let mut tried: Vec<(f64, TetMesh, MeshQuality)> = Vec::new();
+    // Bracket: the largest l_e known to give too many elements, the smallest too few.
+    let mut too_many: Option<f64> = None;
+    let mut too_few: Option<f64> = None;
+    let mut le = (COUNT_PER_CUBE / (target - COUNT_SURFACE).max(0.25 * target))
+        .cbrt()
+        .clamp(le_min, le_max);
+    let passes = |q: &MeshQuality| passes_quality(q, options);
+    // Close enough to stop searching: within 4 % (at least one element).
+    let close = |q: &MeshQuality| {
+        (q.elements as f64 - target).abs() <= (COUNT_STOP_TOLERANCE * target).max(1.0)
+    };
+    for _ in 0..COUNT_SEARCH_TRIES {
+        let (mesh, q) = mesh_convex(
+            hull,
+            &MeshOptions {
+                relative_element_size: le,
+                ..*options
+            },
+        )?;
+        let n = q.elements;
+        tried.push((le, mesh, q));
+        if close(&q) && passes(&q) {
+            break;
+        }
+        if n > elements {
+            too_many = Some(too_many.map_or(le, |b: f64| b.max(le)));
+        } else if n < elements {
+            too_few = Some(too_few.map_or(le, |b: f64| b.min(le)));
+        }
+        // Out of range: the coarsest lattice still gives too many, the finest too few.
+        if (n > elements && le >= le_max) || (n < elements && le <= le_min) {
+            break;
+        }
+        // Secant slope of ln N against ln l_e from the last two tries.
+        let slope = match tried.len() {
+            0 | 1 => -3.0,
+            k => {
+                let (l0, _, q0) = &tried[k - 2];
+                let (l1, _, q1) = &tried[k - 1];
+                let dn = (q1.elements as f64 / q0.elements as f64).ln();
+                let dl = (l1 / l0).ln();
+                if dn == 0.0 || dl == 0.0 {
+                    -3.0
+                } else {
+                    (dn / dl).clamp(-6.0, -1.0)
+                }
+            }
+        };
+        let step = le * (target / n.max(1) as f64).powf(1.0 / slope);
+        let mut next = step.clamp(le_min, le_max);
+        if let (Some(lo), Some(hi)) = (too_many, too_few) {
+            // lo gave too many elements, hi too few; a step outside (lo, hi) is replaced
+            // by the geometric midpoint.
+            let (a, b) = (lo.min(hi), lo.max(hi));
+            if !(next > a && next < b) {
+                next = (a * b).sqrt();
+            }
+            if b / a - 1.0 < 1e-4 {
+                break;
+            }
+        }
+        if tried.iter().any(|(l, _, _)| (l / next - 1.0).abs() < 1e-9) {
+            break;
+        }
+        le = next;
+    }
+    let tries = tried.len();
+    let miss = |q: &MeshQuality| (q.elements as f64 - target).abs();
+    let within = |q: &MeshQuality| miss(q) <= ELEMENT_COUNT_TOLERANCE * target;
+    // Key: (within ±10 %, passes the radius ratio, nearest count); the first of equals.
+    let best = tried
+        .into_iter()
+        .enumerate()
+        .min_by(|(i, a), (j, b)| {
+            (!within(&a.2), !passes(&a.2), miss(&a.2), *i)
+                .partial_cmp(&(!within(&b.2), !passes(&b.2), miss(&b.2), *j))
+                .unwrap_or(std::cmp::Ordering::Equal)
+        })
+        .map(|(_, t)| t)
+        .ok_or_else(|| GeometryError::Meshing("no mesh produced".into()))?;
+    let (le, mesh, quality) = best;
+    if !within(&quality) {
+        return Err(GeometryError::ElementCountUnreachable {
+            requested: elements,
+            nearest: quality.elements,
+            relative_element_size: le,
+            tries,
+        });
+    }
+    Ok(CountedMesh {
+        mesh,
+        quality,
+        requested_elements: elements,
+        relative_element_size: le,
+        tries,
+    })
 }
 
 fn mesh_points(
@@ -450,6 +660,30 @@ pub fn mesh_many(
         .map(|(i, r)| {
             mesh_convex(
                 r,
+                &MeshOptions {
+                    seed: options.seed.wrapping_add(i as u64),
+                    ..*options
+                },
+            )
+        })
+        .collect()
+}
+
+/// [`mesh_convex_to_count`] for many rocks in parallel (rayon); rock i uses seed
+/// `options.seed + i`, so the result is the same whatever the thread count.
+pub fn mesh_many_to_count(
+    rocks: &[ConvexPolyhedron],
+    elements: usize,
+    options: &MeshOptions,
+) -> Vec<Result<CountedMesh>> {
+    use rayon::prelude::*;
+    rocks
+        .par_iter()
+        .enumerate()
+        .map(|(i, r)| {
+            mesh_convex_to_count(
+                r,
+                elements,
                 &MeshOptions {
                     seed: options.seed.wrapping_add(i as u64),
                     ..*options
