@@ -53,6 +53,8 @@
 
 mod backend;
 mod body;
+mod checkpoint;
+mod driver;
 mod integrate;
 mod output;
 mod scenario;
@@ -62,6 +64,10 @@ mod world;
 
 pub use backend::{Backend, CpuBackend};
 pub use body::BodyInit;
+pub use checkpoint::{
+    CHECKPOINT_FORMAT_VERSION, CHECKPOINT_HEADER_LEN, CHECKPOINT_MAGIC, CheckpointHeader, fnv1a64,
+};
+pub use driver::{RunDriver, RunOutcome, RunReport, RunSink, Schedule};
 pub use integrate::{angular_velocity, free_rotation, kick, rotational_energy};
 pub use output::{WallSeries, bodies_vtu, pvd_collection, wall_vtu};
 pub use scenario::{
@@ -128,9 +134,42 @@ pub enum DemError {
         /// The step at which it was found.
         step: u64,
     },
-    /// A checkpoint could not be written or read.
+    /// A checkpoint could not be written, or its decoded state does not fit this world.
     #[error("checkpoint: {0}")]
     Checkpoint(String),
+    /// A checkpoint file is short, corrupt or not a checkpoint: what was expected at
+    /// which byte.
+    #[error("checkpoint byte {offset}: expected {expected}")]
+    CheckpointFormat {
+        /// Byte offset in the file.
+        offset: u64,
+        /// What was expected there.
+        expected: String,
+    },
+    /// A checkpoint of a format version this build does not read.
+    #[error(
+        "checkpoint format version {found}; this build reads version {supported} \
+         (written by {} krossa)",
+        if *found > *supported { "a newer" } else { "another" }
+    )]
+    CheckpointVersion {
+        /// The file's version.
+        found: u32,
+        /// The version this build reads.
+        supported: u32,
+    },
+    /// A checkpoint written by a run of another scenario.
+    #[error(
+        "the checkpoint was written by a run of another scenario (its scenario hash is \
+         {found:016x}, this scenario's is {expected:016x}); resume with the scenario \
+         file the run started from"
+    )]
+    CheckpointScenario {
+        /// The hash in the checkpoint.
+        found: u64,
+        /// The hash of the scenario of this world.
+        expected: u64,
+    },
     /// A scenario file is invalid.
     #[error("scenario: {0}")]
     Scenario(String),

@@ -202,23 +202,49 @@ impl WallSeries {
     pub fn rows(&self) -> &[(f64, Vec<WallLoad>)] {
         &self.rows
     }
-    /// CSV text: `time_s`, then per wall `<name>_fx_n, _fy_n, _fz_n, _mx_nm, _my_nm, _mz_nm`.
-    pub fn to_csv(&self) -> String {
-        let mut s = String::from("time_s");
+    /// Column names: `time_s`, then per wall `<name>_fx_n, _fy_n, _fz_n, _mx_nm, _my_nm,
+    /// _mz_nm`.
+    pub fn columns(&self) -> Vec<String> {
+        let mut cols = vec!["time_s".to_string()];
         for n in &self.names {
             for c in ["fx_n", "fy_n", "fz_n", "mx_nm", "my_nm", "mz_nm"] {
-                let _ = write!(s, ",{n}_{c}");
+                cols.push(format!("{n}_{c}"));
+            }
+        }
+        cols
+    }
+
+    /// The CSV header line with its newline, written by the `csv` crate (a wall name with
+    /// a comma, quote or newline is quoted).
+    pub fn csv_header(&self) -> String {
+        let mut w = csv::WriterBuilder::new()
+            .terminator(csv::Terminator::Any(b'\n'))
+            .from_writer(Vec::new());
+        // Writing to a Vec cannot fail; a failure would leave the header empty, which
+        // every reader rejects.
+        let _ = w.write_record(self.columns());
+        let bytes = w.into_inner().unwrap_or_default();
+        String::from_utf8(bytes).unwrap_or_default()
+    }
+
+    /// One CSV row with its newline: the time, then force and moment of each wall
+    /// (shortest round-trip `{:e}` numbers, so a reader gets the values bit for bit).
+    pub fn csv_row(time_s: f64, loads: &[WallLoad]) -> String {
+        let mut s = format!("{time_s:e}");
+        for l in loads {
+            for v in [l.force_n, l.moment_nm] {
+                let _ = write!(s, ",{:e},{:e},{:e}", v.x, v.y, v.z);
             }
         }
         s.push('\n');
+        s
+    }
+
+    /// CSV text: [`WallSeries::csv_header`], then one [`WallSeries::csv_row`] per sample.
+    pub fn to_csv(&self) -> String {
+        let mut s = self.csv_header();
         for (t, loads) in &self.rows {
-            let _ = write!(s, "{t:e}");
-            for l in loads {
-                for v in [l.force_n, l.moment_nm] {
-                    let _ = write!(s, ",{:e},{:e},{:e}", v.x, v.y, v.z);
-                }
-            }
-            s.push('\n');
+            s.push_str(&Self::csv_row(*t, loads));
         }
         s
     }

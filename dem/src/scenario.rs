@@ -214,6 +214,22 @@ impl Scenario {
         }
         Ok(s)
     }
+
+    /// A stable identity of the scenario's content: FNV-1a 64 ([`crate::fnv1a64`]) of its
+    /// canonical JSON (every key, defaults filled in, in declaration order; floats in
+    /// shortest round-trip form), so comments, key order and formatting of the TOML do not
+    /// matter. `threads` and `duration_s` are left out: a run may be resumed on another
+    /// thread count (results are bit-identical) or extended to a longer end time.
+    pub fn content_hash(&self) -> u64 {
+        let canonical = Self {
+            threads: 0,
+            duration_s: 0.0,
+            ..self.clone()
+        };
+        // Serialising plain data to a Vec cannot fail (no maps with non-string keys).
+        let text = serde_json::to_vec(&canonical).unwrap_or_default();
+        crate::fnv1a64(&text)
+    }
 }
 
 fn box_mesh(lo: DVec3, hi: DVec3, open_top: bool) -> Result<WallMesh, DemError> {
@@ -642,5 +658,7 @@ pub fn build_world(s: &Scenario) -> Result<World, DemError> {
             &mut rng,
         )?);
     }
-    World::new(s.dem.clone(), walls, bodies)
+    let mut world = World::new(s.dem.clone(), walls, bodies)?;
+    world.set_scenario_hash(s.content_hash());
+    Ok(world)
 }

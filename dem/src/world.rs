@@ -76,7 +76,9 @@ impl Default for DemConfig {
 /// Structure-of-arrays state of all bodies (elements and rigid rocks alike).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Bodies {
-    /// Cores (body frame); `shape[i]` indexes this list.
+    /// Cores (body frame); `shape[i]` indexes this list. Not serialised with the rest: a
+    /// checkpoint stores each distinct core once, as the input it is rebuilt from.
+    #[serde(skip)]
     pub shapes: Vec<ConvexShape>,
     /// Core of each body.
     pub shape: Vec<u32>,
@@ -94,7 +96,9 @@ pub struct Bodies {
     pub inertia_kg_m2: Vec<DVec3>,
     /// Dilation radius (m).
     pub dilation_m: Vec<f64>,
-    /// Largest core vertex distance from the centre of mass (m).
+    /// Largest core vertex distance from the centre of mass (m); derived from the
+    /// shape, so not serialised (a restore recomputes it).
+    #[serde(skip)]
     pub core_radius_m: Vec<f64>,
     /// Whether the body takes part (false after it left the domain).
     pub active: Vec<bool>,
@@ -233,6 +237,12 @@ pub struct World {
     skin_m: f64,
     time_step_warning: Option<(f64, f64)>,
     times: PhaseTimes,
+    /// Per shape slot, the face loops its core was built from (what a checkpoint stores
+    /// to rebuild the core bit for bit).
+    shape_faces: Vec<Vec<Vec<u32>>>,
+    /// Identity of the scenario the world was built from (0: none), written into and
+    /// checked against checkpoints.
+    scenario_hash: u64,
 }
 
 /// Pairs per parallel task: fixed, so results never depend on the thread count.
@@ -342,6 +352,8 @@ impl World {
             skin_m: 0.0,
             time_step_warning: None,
             times: PhaseTimes::default(),
+            shape_faces: Vec::new(),
+            scenario_hash: 0,
         };
         world.pose_walls();
         world.add_bodies(bodies)?;
@@ -409,6 +421,12 @@ impl World {
             return Err(bad("non-finite initial state".into()));
         }
         let shape = init.body_shape()?;
+        self.shape_faces.push(
+            init.faces
+                .iter()
+                .map(|f| f.iter().map(|&v| v as u32).collect())
+                .collect(),
+        );
         let q = init.principal_axes.normalize();
         let b = &mut self.state.bodies;
         b.core_radius_m.push(shape.bounding_radius());
@@ -1586,31 +1604,42 @@ impl World {
         }
     }
 
-    /// Serialises the dynamic state (bit-exact JSON: floats round-trip).
+    /// The checkpoint of the dynamic state: the binary format of [`crate::CheckpointHeader`]
+    /// (header with the format version, the world's scenario hash, step and time; then the
+    /// state in MessagePack, each distinct core once). Floats round-trip bit for bit.
     ///
     /// # Errors
     /// [`DemError::Checkpoint`] if serialisation fails.
     pub fn checkpoint_bytes(&self) -> Result<Vec<u8>, DemError> {
-        serde_json::to_vec(&self.state).map_err(|e| DemError::Checkpoint(e.to_string()))
+        crate::checkpoint::encode(&self.state, &self.shape_faces, self.scenario_hash)
+    }
+
+    /// The identity of the scenario this world was built from ([`crate::build_world`]
+    /// sets it to [`crate::Scenario::content_hash`]; 0 for a world built directly).
+    pub fn scenario_hash(&self) -> u64 {
+        self.scenario_hash
+    }
+
+    /// Sets the scenario identity written into checkpoints and required of restored ones.
+    pub fn set_scenario_hash(&mut self, hash: u64) {
+        self.scenario_hash = hash;
     }
 
     /// Restores a state written by [`World::checkpoint_bytes`] into a world built from the
-    /// same settings and walls; the continuation is bit-identical to the uninterrupted run.
+    /// same scenario (settings and walls); the continuation is bit-identical to the
+    /// uninterrupted run. On error the world is unchanged.
     ///
     /// # Errors
-    /// [`DemError::Checkpoint`] for unreadable data or a wall set that does not match.
+    /// [`DemError::CheckpointFormat`] (with the byte offset) for a truncated, corrupt or
+    /// foreign file, [`DemError::CheckpointVersion`] for another format version,
+    /// [`DemError::CheckpointScenario`] for a checkpoint of another scenario, and
+    /// [`DemError::Checkpoint`] for a state that does not fit this world's walls or is
+    /// inconsistent.
     pub fn restore_checkpoint(&mut self, bytes: &[u8]) -> Result<(), DemError> {
-        let mut state: WorldState =
-            serde_json::from_slice(bytes).map_err(|e| DemError::Checkpoint(e.to_string()))?;
-        if state.wall_wear.is_empty() {
-            // A checkpoint from before the wear record: wear starts from zero.
-            state.wall_wear = self
-                .walls
-                .iter()
-                .map(|w| WallWear::new(w.mesh.triangles().len()))
-                .collect();
-        }
+        let (mut state, shape_faces) = crate::checkpoint::decode(bytes, self.scenario_hash)?;
         if state.wall_loads.len() != self.walls.len()
+            || state.wall_sample_sum.len() != self.walls.len()
+            || state.triangle_force_sum.len() != self.walls.len()
             || state
                 .triangle_force_sum
                 .iter()
@@ -1622,6 +1651,12 @@ impl World {
                 .iter()
                 .zip(&self.walls)
                 .any(|(r, w)| !r.fits(w.mesh.triangles().len()))
+            || state.wall_reference.len() != self.walls.len()
+            || state
+                .wall_reference
+                .iter()
+                .zip(&self.walls)
+                .any(|(r, w)| r.len() != w.mesh.vertices().len())
         {
             return Err(DemError::Checkpoint(
                 "the checkpoint's walls do not match this scenario's walls".into(),
@@ -1637,7 +1672,6 @@ impl World {
             b.mass_kg.len(),
             b.inertia_kg_m2.len(),
             b.dilation_m.len(),
-            b.core_radius_m.len(),
             b.active.len(),
             b.force.len(),
             b.torque.len(),
@@ -1645,10 +1679,19 @@ impl World {
         .iter()
         .any(|&l| l != n)
             || b.shape.iter().any(|&s| s as usize >= b.shapes.len())
+            || state.verlet_reference.len() != n
+            || state.verlet_reference_rotation.len() != n
         {
             return Err(DemError::Checkpoint("inconsistent body arrays".into()));
         }
+        check_pair_lists(&state, &self.walls)?;
+        state.bodies.core_radius_m = b
+            .shape
+            .iter()
+            .map(|&s| state.bodies.shapes[s as usize].bounding_radius())
+            .collect();
         self.state = state;
+        self.shape_faces = shape_faces;
         self.cores_stale = true;
         self.adjacency_stale = true;
         self.update_skin();
@@ -1657,4 +1700,61 @@ impl World {
         self.omega = self.compute_omega();
         Ok(())
     }
+}
+
+/// Checks that the pair lists of a restored state only name bodies, walls and triangles
+/// that exist, and that their ranges lie inside their arrays (so no later step indexes
+/// out of bounds).
+fn check_pair_lists(state: &WorldState, walls: &[Wall]) -> Result<(), DemError> {
+    let n = state.bodies.len() as u32;
+    let bad = |what: &str| Err(DemError::Checkpoint(format!("inconsistent {what}")));
+    let ranges_fit = |ranges: &[[u32; 2]], len: usize| {
+        ranges.iter().all(|r| {
+            (r[0] as usize)
+                .checked_add(r[1] as usize)
+                .is_some_and(|e| e <= len)
+        })
+    };
+    let p = &state.pairs;
+    if p.ranges.len() != p.pairs.len()
+        || !ranges_fit(&p.ranges, p.entries.len())
+        || p.pairs
+            .iter()
+            .any(|q| q[0] >= n || q[1] >= n || q[0] == q[1])
+        || p.pairs.windows(2).any(|w| w[0] >= w[1])
+    {
+        return bad("body pair list");
+    }
+    let wp = &state.wall_pairs;
+    if wp.ranges.len() != wp.pairs.len()
+        || !ranges_fit(&wp.ranges, wp.entries.len())
+        || wp.pairs.windows(2).any(|w| w[0] >= w[1])
+        || wp
+            .pairs
+            .iter()
+            .any(|q| q[0] >= n || q[1] as usize >= walls.len())
+        || state.wall_pair_triangle_ranges.len() != wp.pairs.len()
+        || !ranges_fit(
+            &state.wall_pair_triangle_ranges,
+            state.wall_pair_triangles.len(),
+        )
+        || wp
+            .pairs
+            .iter()
+            .zip(&state.wall_pair_triangle_ranges)
+            .any(|(q, r)| {
+                let count = walls[q[1] as usize].mesh.triangles().len() as u32;
+                state.wall_pair_triangles[r[0] as usize..(r[0] + r[1]) as usize]
+                    .iter()
+                    .any(|&t| t >= count)
+            })
+    {
+        return bad("wall pair list");
+    }
+    if state.excluded.iter().any(|q| q[0] >= n || q[1] >= n)
+        || state.excluded.windows(2).any(|w| w[0] >= w[1])
+    {
+        return bad("excluded pair list");
+    }
+    Ok(())
 }
