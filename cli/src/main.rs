@@ -48,6 +48,10 @@ fn main() -> std::process::ExitCode {
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) if e.is::<krossa_cli::interrupt::Interrupted>() => {
+            eprintln!("{e}");
+            std::process::ExitCode::from(krossa_cli::interrupt::EXIT_INTERRUPTED)
+        }
         Err(e) => {
             eprintln!("error: {e:#}");
             std::process::ExitCode::FAILURE

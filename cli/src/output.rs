@@ -45,6 +45,46 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     result
 }
 
+/// Writes `bytes` to `path` atomically and keeps the file it replaces as `previous`:
+/// the new file is written and synced beside `path`, then `path` is renamed to
+/// `previous` and the new file to `path`. A kill at any point leaves at least one
+/// complete file: `path` (new or old), or `previous` during the instant between the two
+/// renames.
+pub fn write_rotated(path: &Path, previous: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .with_context(|| format!("{} is not a file path", path.display()))?;
+    let tmp = dir.join(format!(
+        ".{}.tmp-{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let result = (|| -> Result<()> {
+        let mut file =
+            fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+        file.write_all(bytes)
+            .with_context(|| format!("cannot write {}", tmp.display()))?;
+        file.sync_all()
+            .with_context(|| format!("cannot sync {}", tmp.display()))?;
+        if path.exists() {
+            fs::rename(path, previous).with_context(|| {
+                format!("cannot move {} to {}", path.display(), previous.display())
+            })?;
+        }
+        fs::rename(&tmp, path)
+            .with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))?;
+        Ok(())
+    })();
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
+    }
+    result
+}
+
 /// An output directory whose files appear together, each atomically, on
 /// [`OutDir::commit`]. Dropping an uncommitted `OutDir` removes its staging
 /// directory and leaves the target untouched.
@@ -169,6 +209,22 @@ mod tests {
         assert_eq!(fs::read_dir(&dir).unwrap().count(), 2);
         write_atomic(&dir.join("a.csv"), b"y").unwrap();
         assert_eq!(fs::read_to_string(dir.join("a.csv")).unwrap(), "y");
+        assert_eq!(fs::read_dir(&dir).unwrap().count(), 2, "no temp left");
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn rotation_keeps_the_previous_file() {
+        let dir = scratch("rotate");
+        fs::create_dir_all(&dir).unwrap();
+        let (cur, prev) = (dir.join("c.bin"), dir.join("c.prev.bin"));
+        write_rotated(&cur, &prev, b"1").unwrap();
+        assert_eq!(fs::read(&cur).unwrap(), b"1");
+        assert!(!prev.exists());
+        write_rotated(&cur, &prev, b"2").unwrap();
+        write_rotated(&cur, &prev, b"3").unwrap();
+        assert_eq!(fs::read(&cur).unwrap(), b"3");
+        assert_eq!(fs::read(&prev).unwrap(), b"2");
         assert_eq!(fs::read_dir(&dir).unwrap().count(), 2, "no temp left");
         fs::remove_dir_all(&dir).unwrap();
     }

@@ -214,7 +214,7 @@ fn mutated_checkpoints_are_refused_without_panic() {
                 // Any outcome but a panic: a flipped float is still a valid state.
                 if target.restore_checkpoint(&bytes).is_ok() {
                     decoded_ok += 1;
-                    target = build_world(&s).unwrap();
+                    target.restore_checkpoint(&good).unwrap();
                 }
             }
         }
