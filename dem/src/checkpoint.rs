@@ -177,6 +177,12 @@ struct ShapeRecord {
     faces: Vec<Vec<u32>>,
 }
 
+/// The face loops of one core's input, vertex indices per face.
+pub(crate) type FaceLoops = Vec<Vec<u32>>;
+
+/// A core's identity for de-duplication: its vertices' bits and its face loops.
+type ShapeKey<'a> = (Vec<[u64; 3]>, &'a [Vec<u32>]);
+
 #[derive(Serialize)]
 struct PayloadRef<'a> {
     shapes: Vec<ShapeRecord>,
@@ -195,7 +201,7 @@ struct Payload {
 /// `shape_faces` the input face loops of each shape slot.
 pub(crate) fn encode(
     state: &WorldState,
-    shape_faces: &[Vec<Vec<u32>>],
+    shape_faces: &[FaceLoops],
     scenario_hash: u64,
 ) -> Result<Vec<u8>, DemError> {
     let shapes = &state.bodies.shapes;
@@ -207,7 +213,7 @@ pub(crate) fn encode(
         )));
     }
     let mut table: Vec<ShapeRecord> = Vec::new();
-    let mut index: HashMap<(Vec<[u64; 3]>, &[Vec<u32>]), u32> = HashMap::new();
+    let mut index: HashMap<ShapeKey<'_>, u32> = HashMap::new();
     let mut slots = Vec::with_capacity(shapes.len());
     for (shape, faces) in shapes.iter().zip(shape_faces) {
         let bits: Vec<[u64; 3]> = shape
@@ -248,7 +254,7 @@ pub(crate) fn encode(
 pub(crate) fn decode(
     bytes: &[u8],
     expected_hash: u64,
-) -> Result<(WorldState, Vec<Vec<Vec<u32>>>), DemError> {
+) -> Result<(WorldState, Vec<FaceLoops>), DemError> {
     let header = CheckpointHeader::read(bytes)?;
     if header.scenario_hash != expected_hash {
         return Err(DemError::CheckpointScenario {

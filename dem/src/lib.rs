@@ -38,9 +38,21 @@
 //! is cut into fixed chunks, and each body sums its pairs' forces in pair order (per-body
 //! gather lists rebuilt with the pair list), so the sums are the same in any schedule.
 //!
+//! Runs: [`RunDriver`] steps a world along a [`Schedule`] (samples every 1/f_s, frames,
+//! checkpoints, the end) through a [`Backend`] and hands each event to a [`RunSink`]
+//! (`krossa run`'s run directory, a crusher's records); it never prints. Checkpoints are
+//! binary ([`CheckpointHeader`]: magic, format version, the scenario's
+//! [`Scenario::content_hash`], step, time, checksum; then MessagePack with each distinct
+//! core once).
+//!
 //! **Invariant:** a checkpoint holds the whole dynamic state (including contact histories,
-//! the pair lists and their Verlet reference, the sample sums and the wear record), so restore → continue
-//! is bit-identical to the uninterrupted run.
+//! the pair lists and their Verlet reference, the sample sums and the wear record) and no
+//! derived data (cores once each as the input they are rebuilt from; no caches), so
+//! restore → continue is bit-identical to the uninterrupted run; reading one never panics.
+//!
+//! **Invariant:** the driver's events depend only on the schedule and the step: a run
+//! resumed from any of its checkpoints continues the uninterrupted run's samples, frames
+//! and checkpoints.
 //!
 //! **Invariant:** the wear record is cumulative over the run (frames never reset it),
 //! checkpointed, and accumulated in the same pair-order reduction as the wall forces, so
