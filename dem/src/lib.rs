@@ -38,9 +38,21 @@
 //! is cut into fixed chunks, and each body sums its pairs' forces in pair order (per-body
 //! gather lists rebuilt with the pair list), so the sums are the same in any schedule.
 //!
+//! Runs: [`RunDriver`] steps a world along a [`Schedule`] (samples every 1/f_s, frames,
+//! checkpoints, the end) through a [`Backend`] and hands each event to a [`RunSink`]
+//! (`krossa run`'s run directory, a crusher's records); it never prints. Checkpoints are
+//! binary ([`CheckpointHeader`]: magic, format version, the scenario's
+//! [`Scenario::content_hash`], step, time, checksum; then MessagePack with each distinct
+//! core once).
+//!
 //! **Invariant:** a checkpoint holds the whole dynamic state (including contact histories,
-//! the pair lists and their Verlet reference, the sample sums and the wear record), so restore → continue
-//! is bit-identical to the uninterrupted run.
+//! the pair lists and their Verlet reference, the sample sums and the wear record) and no
+//! derived data (cores once each as the input they are rebuilt from; no caches), so
+//! restore → continue is bit-identical to the uninterrupted run; reading one never panics.
+//!
+//! **Invariant:** the driver's events depend only on the schedule and the step: a run
+//! resumed from any of its checkpoints continues the uninterrupted run's samples, frames
+//! and checkpoints.
 //!
 //! **Invariant:** the wear record is cumulative over the run (frames never reset it),
 //! checkpointed, and accumulated in the same pair-order reduction as the wall forces, so
@@ -53,6 +65,8 @@
 
 mod backend;
 mod body;
+mod checkpoint;
+mod driver;
 mod integrate;
 mod output;
 mod scenario;
@@ -62,6 +76,10 @@ mod world;
 
 pub use backend::{Backend, CpuBackend};
 pub use body::BodyInit;
+pub use checkpoint::{
+    CHECKPOINT_FORMAT_VERSION, CHECKPOINT_HEADER_LEN, CHECKPOINT_MAGIC, CheckpointHeader, fnv1a64,
+};
+pub use driver::{RunDriver, RunOutcome, RunReport, RunSink, Schedule};
 pub use integrate::{angular_velocity, free_rotation, kick, rotational_energy};
 pub use output::{WallSeries, bodies_vtu, pvd_collection, wall_vtu};
 pub use scenario::{
@@ -128,9 +146,42 @@ pub enum DemError {
         /// The step at which it was found.
         step: u64,
     },
-    /// A checkpoint could not be written or read.
+    /// A checkpoint could not be written, or its decoded state does not fit this world.
     #[error("checkpoint: {0}")]
     Checkpoint(String),
+    /// A checkpoint file is short, corrupt or not a checkpoint: what was expected at
+    /// which byte.
+    #[error("checkpoint byte {offset}: expected {expected}")]
+    CheckpointFormat {
+        /// Byte offset in the file.
+        offset: u64,
+        /// What was expected there.
+        expected: String,
+    },
+    /// A checkpoint of a format version this build does not read.
+    #[error(
+        "checkpoint format version {found}; this build reads version {supported} \
+         (written by {} krossa)",
+        if *found > *supported { "a newer" } else { "another" }
+    )]
+    CheckpointVersion {
+        /// The file's version.
+        found: u32,
+        /// The version this build reads.
+        supported: u32,
+    },
+    /// A checkpoint written by a run of another scenario.
+    #[error(
+        "the checkpoint was written by a run of another scenario (its scenario hash is \
+         {found:016x}, this scenario's is {expected:016x}); resume with the scenario \
+         file the run started from"
+    )]
+    CheckpointScenario {
+        /// The hash in the checkpoint.
+        found: u64,
+        /// The hash of the scenario of this world.
+        expected: u64,
+    },
     /// A scenario file is invalid.
     #[error("scenario: {0}")]
     Scenario(String),
