@@ -42,6 +42,13 @@ fn line_place(line: usize) -> String {
     format!("line {line}")
 }
 
+/// The place of an unexpected end of a text file: the line after its last.
+fn eof_line(bytes: &[u8]) -> String {
+    let lines = bytes.iter().filter(|&&c| c == b'\n').count()
+        + usize::from(bytes.last().is_some_and(|&c| c != b'\n'));
+    format!("line {} (end of file)", lines + 1)
+}
+
 fn read_bytes(path: &Path) -> Result<Vec<u8>> {
     let bytes = std::fs::read(path).map_err(|e| io_err(path, e))?;
     if bytes.is_empty() {
@@ -76,15 +83,9 @@ pub fn read_surface(path: &Path) -> Result<TriMesh> {
             });
         }
     };
+    // Every reader rejects non-finite coordinates and empty files with their place;
+    // this is the backstop of the documented contract.
     check_finite(&mesh.vertices, &path.display().to_string())?;
-    if mesh.vertices.is_empty() {
-        return Err(parse_err(
-            path,
-            "end of file".into(),
-            "at least one vertex",
-            "none",
-        ));
-    }
     Ok(mesh)
 }
 
@@ -173,6 +174,14 @@ fn read_stl_binary(path: &Path, b: &[u8]) -> Result<TriMesh> {
         }
         triangles.push(tri);
     }
+    if triangles.is_empty() {
+        return Err(parse_err(
+            path,
+            "byte offset 80".into(),
+            "a triangle count of at least 1 (binary STL)",
+            "0",
+        ));
+    }
     Ok(TriMesh {
         vertices: w.vertices,
         triangles,
@@ -254,10 +263,18 @@ fn read_stl_ascii(path: &Path, bytes: &[u8]) -> Result<TriMesh> {
             }
         }
     }
+    if !corner.is_empty() {
+        return Err(parse_err(
+            path,
+            eof_line(bytes),
+            "`endfacet` closing the last facet",
+            "end of file",
+        ));
+    }
     if triangles.is_empty() {
         return Err(parse_err(
             path,
-            "end of file".into(),
+            eof_line(bytes),
             "at least one facet",
             "none",
         ));
@@ -317,6 +334,14 @@ pub fn read_obj(path: &Path) -> Result<TriMesh> {
             }
             _ => {}
         }
+    }
+    if vertices.is_empty() {
+        return Err(parse_err(
+            path,
+            eof_line(&bytes),
+            "at least one `v` record",
+            "none",
+        ));
     }
     Ok(TriMesh {
         vertices,
@@ -383,11 +408,26 @@ struct PlyElement {
     name: String,
     count: usize,
     props: Vec<PlyProp>,
+    /// Header line of the `element` record.
+    line: usize,
+}
+
+impl PlyType {
+    fn is_integer(self) -> bool {
+        !matches!(self, PlyType::F32 | PlyType::F64)
+    }
+}
+
+/// A face index as read (a float for ASCII data, any PLY type for binary) checked to be
+/// a whole number in `0..=u32::MAX`.
+fn ply_index(v: f64) -> Option<u32> {
+    (v.fract() == 0.0 && (0.0..=u32::MAX as f64).contains(&v)).then_some(v as u32)
 }
 
 /// Reads a PLY (ASCII or binary little-endian) with a `vertex` element (`x`, `y`, `z`) and
 /// an optional `face` element (a `vertex_indices`/`vertex_index` list; polygons are
-/// fan-triangulated). Without faces it is a point cloud.
+/// fan-triangulated). Without faces it is a point cloud. Face indices must be whole
+/// numbers naming a vertex of the file; list counts must be of an integer type.
 pub fn read_ply(path: &Path) -> Result<TriMesh> {
     let b = read_bytes(path)?;
     if !b.starts_with(b"ply") {
@@ -442,6 +482,7 @@ pub fn read_ply(path: &Path) -> Result<TriMesh> {
                     name: tok.get(1).unwrap_or(&"").to_string(),
                     count,
                     props: Vec::new(),
+                    line: ln,
                 });
             }
             Some("property") => {
@@ -449,13 +490,18 @@ pub fn read_ply(path: &Path) -> Result<TriMesh> {
                     parse_err(
                         path,
                         line_place(ln),
-                        "property TYPE NAME or property list COUNT_TYPE TYPE NAME",
+                        "property TYPE NAME or property list COUNT_TYPE TYPE NAME (known types, an integer count type)",
                         &line,
                     )
                 };
                 let prop = if tok.get(1) == Some(&"list") {
                     PlyProp {
-                        list: Some(tok.get(2).and_then(|t| PlyType::parse(t)).ok_or_else(bad)?),
+                        list: Some(
+                            tok.get(2)
+                                .and_then(|t| PlyType::parse(t))
+                                .filter(|t| t.is_integer())
+                                .ok_or_else(bad)?,
+                        ),
                         ty: tok.get(3).and_then(|t| PlyType::parse(t)).ok_or_else(bad)?,
                         name: tok.get(4).ok_or_else(bad)?.to_string(),
                     }
@@ -481,14 +527,19 @@ pub fn read_ply(path: &Path) -> Result<TriMesh> {
         )
     })?;
     let mut vertices = Vec::new();
-    let mut triangles = Vec::new();
+    // Polygons with the place they were read from (checked once every vertex is known).
+    let mut polygons: Vec<(Vec<u32>, String)> = Vec::new();
     let ascii_lines: Vec<&[u8]> = if binary {
         Vec::new()
     } else {
-        b[pos..].split(|&c| c == b'\n').collect()
+        let mut lines: Vec<&[u8]> = b[pos..].split(|&c| c == b'\n').collect();
+        // The piece after a final newline is not a line.
+        lines.pop_if(|l| l.is_empty());
+        lines
     };
     let mut line_idx = 0usize;
     for el in &elements {
+        let is_vertex = el.name == "vertex";
         let xyz: Vec<Option<usize>> = ["x", "y", "z"]
             .iter()
             .map(|n| el.props.iter().position(|p| p.name == *n))
@@ -497,55 +548,90 @@ pub fn read_ply(path: &Path) -> Result<TriMesh> {
             .props
             .iter()
             .position(|p| p.name == "vertex_indices" || p.name == "vertex_index");
-        if el.name == "vertex" && xyz.iter().any(|x| x.is_none()) {
+        if is_vertex
+            && xyz
+                .iter()
+                .any(|x| x.is_none_or(|i| el.props[i].list.is_some()))
+        {
             return Err(parse_err(
                 path,
-                "header".into(),
-                "vertex properties x, y and z",
-                "missing",
+                line_place(el.line),
+                "scalar vertex properties x, y and z",
+                "a missing or list property",
             ));
+        }
+        let is_face = el.name == "face" && face_list.is_some();
+        if binary && el.props.is_empty() {
+            // Records without properties take no bytes.
+            continue;
         }
         for _ in 0..el.count {
             let mut values: Vec<f64> = Vec::with_capacity(el.props.len());
-            let mut list_values: Vec<f64> = Vec::new();
+            let mut list_values: Vec<u32> = Vec::new();
+            let place;
             if binary {
+                place = format!("byte offset {pos}");
                 for (pi, p) in el.props.iter().enumerate() {
-                    let need = |pos: usize, n: usize| {
-                        if pos + n > b.len() {
-                            Err(parse_err(
-                                path,
-                                format!("byte offset {pos}"),
-                                &format!("{n} more bytes of element `{}`", el.name),
-                                "end of file",
-                            ))
-                        } else {
-                            Ok(())
-                        }
+                    let need = |pos: usize, n: Option<usize>| match n {
+                        Some(n) if n <= b.len().saturating_sub(pos) => Ok(n),
+                        _ => Err(parse_err(
+                            path,
+                            format!("byte offset {pos}"),
+                            &format!("more bytes of element `{}`", el.name),
+                            "end of file",
+                        )),
                     };
                     match p.list {
                         None => {
-                            need(pos, p.ty.size())?;
-                            values.push(p.ty.read(&b[pos..]));
-                            pos += p.ty.size();
+                            let n = need(pos, Some(p.ty.size()))?;
+                            let v = p.ty.read(&b[pos..]);
+                            if is_vertex && xyz.contains(&Some(pi)) && !v.is_finite() {
+                                return Err(parse_err(
+                                    path,
+                                    format!("byte offset {pos}"),
+                                    &format!("a finite vertex coordinate `{}`", p.name),
+                                    &v.to_string(),
+                                ));
+                            }
+                            values.push(v);
+                            pos += n;
                         }
                         Some(ct) => {
-                            need(pos, ct.size())?;
-                            let n = ct.read(&b[pos..]) as usize;
-                            pos += ct.size();
-                            need(pos, n * p.ty.size())?;
-                            let vals: Vec<f64> = (0..n)
-                                .map(|k| p.ty.read(&b[pos + k * p.ty.size()..]))
-                                .collect();
-                            pos += n * p.ty.size();
+                            let n_pos = pos;
+                            pos += need(pos, Some(ct.size()))?;
+                            let count = ct.read(&b[n_pos..]);
+                            let Some(n) = ply_index(count) else {
+                                return Err(parse_err(
+                                    path,
+                                    format!("byte offset {n_pos}"),
+                                    "a list length >= 0",
+                                    &count.to_string(),
+                                ));
+                            };
+                            let n = n as usize;
+                            let bytes = need(pos, n.checked_mul(p.ty.size()))?;
                             if Some(pi) == face_list {
-                                list_values = vals;
+                                for k in 0..n {
+                                    let at = pos + k * p.ty.size();
+                                    let v = p.ty.read(&b[at..]);
+                                    list_values.push(ply_index(v).ok_or_else(|| {
+                                        parse_err(
+                                            path,
+                                            format!("byte offset {at}"),
+                                            "a vertex index (a whole number >= 0)",
+                                            &v.to_string(),
+                                        )
+                                    })?);
+                                }
                             }
+                            pos += bytes;
                             values.push(f64::NAN);
                         }
                     }
                 }
             } else {
                 let lno = ln + line_idx + 1;
+                place = line_place(lno);
                 let line = ascii_lines.get(line_idx).ok_or_else(|| {
                     parse_err(
                         path,
@@ -566,44 +652,79 @@ pub fn read_ply(path: &Path) -> Result<TriMesh> {
                             &format!("property `{}`", p.name),
                         )?),
                         Some(_) => {
-                            let n = parse_f64(path, lno, tok.next(), "a list length")? as usize;
-                            let mut vals = Vec::with_capacity(n);
+                            let t = tok.next();
+                            let n: usize = t.and_then(|t| t.parse().ok()).ok_or_else(|| {
+                                parse_err(
+                                    path,
+                                    line_place(lno),
+                                    "a list length (a whole number >= 0)",
+                                    t.unwrap_or("end of line"),
+                                )
+                            })?;
                             for _ in 0..n {
-                                vals.push(parse_f64(path, lno, tok.next(), "a list entry")?);
-                            }
-                            if Some(pi) == face_list {
-                                list_values = vals;
+                                let v = parse_f64(path, lno, tok.next(), "a list entry")?;
+                                if Some(pi) == face_list {
+                                    list_values.push(ply_index(v).ok_or_else(|| {
+                                        parse_err(
+                                            path,
+                                            line_place(lno),
+                                            "a vertex index (a whole number >= 0)",
+                                            &v.to_string(),
+                                        )
+                                    })?);
+                                }
                             }
                             values.push(f64::NAN);
                         }
                     }
                 }
             }
-            if el.name == "vertex" {
+            if is_vertex {
                 let p = [0, 1, 2].map(|k| xyz[k].map_or(0.0, |i| values[i]));
                 vertices.push(p);
-            } else if el.name == "face" && face_list.is_some() {
+            } else if is_face {
                 if list_values.len() < 3 {
                     return Err(parse_err(
                         path,
-                        format!("face {}", triangles.len()),
+                        place,
                         "a face of at least 3 vertices",
-                        "fewer",
+                        &format!("{} vertices", list_values.len()),
                     ));
                 }
-                let idx: Vec<u32> = list_values.iter().map(|&v| v as u32).collect();
-                for k in 1..idx.len() - 1 {
-                    triangles.push([idx[0], idx[k], idx[k + 1]]);
-                }
+                polygons.push((list_values, place));
             }
         }
     }
-    let mesh = TriMesh {
+    if vertices.is_empty() {
+        return Err(parse_err(
+            path,
+            if binary {
+                format!("byte offset {}", b.len())
+            } else {
+                eof_line(&b)
+            },
+            "at least one vertex",
+            "none",
+        ));
+    }
+    let mut triangles = Vec::new();
+    for (idx, place) in polygons {
+        if let Some(&i) = idx.iter().find(|&&i| i as usize >= vertices.len()) {
+            return Err(parse_err(
+                path,
+                place,
+                &format!("vertex indices in 0..{}", vertices.len()),
+                &i.to_string(),
+            ));
+        }
+        for k in 1..idx.len() - 1 {
+            triangles.push([idx[0], idx[k], idx[k + 1]]);
+        }
+    }
+    Ok(TriMesh {
         vertices,
         triangles,
-    };
-    mesh.validate(&path.display().to_string())?;
-    Ok(mesh)
+    })
 }
 
 /// Writes a binary STL of a triangle surface (f32 coordinates, normals from the corners).
@@ -791,7 +912,9 @@ impl<'a> Lines<'a> {
 }
 
 /// Reads gmsh MSH 2.2 or 4.1 ASCII: nodes, tetrahedra (type 4) and triangles (type 2);
-/// other element types are skipped. Other versions and binary files are errors.
+/// other element types are skipped. Other versions and binary files are errors, so are a
+/// node tag defined twice and a flat (zero-volume) tetrahedron: every tetrahedron read is
+/// positively oriented, so the mesh passes [`TetMesh::validate`].
 pub fn read_msh(path: &Path) -> Result<MshMesh> {
     let bytes = read_bytes(path)?;
     let s = text(path, &bytes)?;
@@ -838,7 +961,9 @@ pub fn read_msh(path: &Path) -> Result<MshMesh> {
                             parse_f64(path, ln, t.next(), "y coordinate")?,
                             parse_f64(path, ln, t.next(), "z coordinate")?,
                         ];
-                        tag_to_index.insert(tag, nodes.len() as u32);
+                        if tag_to_index.insert(tag, nodes.len() as u32).is_some() {
+                            return Err(r.err("a node tag not defined before", l));
+                        }
                         nodes.push(p);
                     }
                 } else {
@@ -849,11 +974,12 @@ pub fn read_msh(path: &Path) -> Result<MshMesh> {
                         if b[2] != 0 {
                             return Err(r.err("parametric = 0", "parametric nodes"));
                         }
-                        let mut tags = Vec::with_capacity(b[3]);
+                        // No capacity from the count: it is unchecked until the lines are read.
+                        let mut tags = Vec::new();
                         for _ in 0..b[3] {
-                            tags.push(r.numbers::<u64>(1, "a node tag")?[0]);
+                            tags.push((r.numbers::<u64>(1, "a node tag")?[0], r.line));
                         }
-                        for tag in tags {
+                        for (tag, tag_line) in tags {
                             let l = r.next_line("`X Y Z`")?;
                             let mut t = l.split_whitespace();
                             let ln = r.line;
@@ -862,7 +988,14 @@ pub fn read_msh(path: &Path) -> Result<MshMesh> {
                                 parse_f64(path, ln, t.next(), "y coordinate")?,
                                 parse_f64(path, ln, t.next(), "z coordinate")?,
                             ];
-                            tag_to_index.insert(tag, nodes.len() as u32);
+                            if tag_to_index.insert(tag, nodes.len() as u32).is_some() {
+                                return Err(parse_err(
+                                    path,
+                                    line_place(tag_line),
+                                    "a node tag not defined before",
+                                    &tag.to_string(),
+                                ));
+                            }
                             nodes.push(p);
                         }
                     }
@@ -882,7 +1015,8 @@ pub fn read_msh(path: &Path) -> Result<MshMesh> {
                             ));
                         }
                         let l = &x;
-                        let skip = 3 + x[2] as usize;
+                        let skip =
+                            usize::try_from(x[2]).map_or(usize::MAX, |n| n.saturating_add(3));
                         let nodes_of = &l[skip.min(l.len())..];
                         match x[1] {
                             4 if nodes_of.len() >= 4 => tets_tags.push((
@@ -950,9 +1084,21 @@ pub fn read_msh(path: &Path) -> Result<MshMesh> {
             resolve(t[2], line)?,
             resolve(t[3], line)?,
         ];
-        let c = k.map(|i| nodes[i as usize]);
-        if signed_tet_volume(c[0], c[1], c[2], c[3]) < 0.0 {
+        let volume = |k: [u32; 4]| {
+            let c = k.map(|i| nodes[i as usize]);
+            signed_tet_volume(c[0], c[1], c[2], c[3])
+        };
+        if volume(k) < 0.0 {
             k.swap(2, 3);
+        }
+        let v = volume(k);
+        if !(v > 0.0 && v.is_finite()) {
+            return Err(parse_err(
+                path,
+                line_place(line),
+                "a tetrahedron of non-zero, finite volume",
+                &format!("nodes {t:?} with signed volume {v:e} m^3"),
+            ));
         }
         tets.push(k);
     }
