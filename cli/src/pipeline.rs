@@ -31,14 +31,35 @@ pub fn read_loads(path: &Path) -> Result<loads::LoadSeries> {
     let (fx, fy, fz, mx, my, mz) = (col(1)?, col(2)?, col(3)?, col(4)?, col(5)?, col(6)?);
     let force = (0..table.rows()).map(|i| [fx[i], fy[i], fz[i]]).collect();
     let moment = (0..table.rows()).map(|i| [mx[i], my[i], mz[i]]).collect();
-    loads::LoadSeries::new(time.to_vec(), force, moment)
-        .with_context(|| format!("{}: not a valid load record", path.display()))
+    loads::LoadSeries::new(time.to_vec(), force, moment).map_err(|e| {
+        let line = match &e {
+            loads::LoadsError::NonFinite { index, .. }
+            | loads::LoadsError::NonMonotonicTime { index, .. }
+            | loads::LoadsError::IrregularTime { index, .. } => table.line_of(*index),
+            _ => table.header_line,
+        };
+        anyhow::anyhow!("{}:{line}: not a valid load record: {e}", path.display())
+    })
+}
+
+/// Reads a text file (TOML input); bytes that are not UTF-8 are an error
+/// naming the file, the line and the byte offset.
+pub fn read_text(path: &Path) -> Result<String> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let bytes = e.as_bytes();
+        let line = 1 + bytes[..at].iter().filter(|&&b| b == b'\n').count();
+        anyhow::anyhow!(
+            "{}: line {line}: expected UTF-8 text, found an invalid byte at byte offset {at}",
+            path.display()
+        )
+    })
 }
 
 /// Reads a shaft model from TOML, naming the file and key on error.
 pub fn read_shaft(path: &Path) -> Result<loads::ShaftModel> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let text = read_text(path)?;
     let shaft: loads::ShaftModel =
         toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     shaft

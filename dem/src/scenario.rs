@@ -3,6 +3,12 @@
 //! inserted on a lattice without overlap, output rates. Until the geometry crate's rock
 //! generator lands, rocks are randomly stretched and rotated tetrahedra, boxes,
 //! octahedra or icosahedra (affine images of convex solids stay convex and planar).
+//!
+//! **Invariant:** a scenario that [`Scenario::from_toml`] accepts has every number finite
+//! and in range, at most [`MAX_SCENARIO_BODIES`] rocks and walls of at most
+//! [`MAX_DRUM_SEGMENTS`] facets round, so [`build_world`] runs in bounded time and
+//! memory; every error names the key (`feed[0].count`, `dem.time_step_s`, ...) or, for
+//! TOML syntax and type errors, the line and column.
 
 use std::f64::consts::TAU;
 
@@ -201,18 +207,284 @@ fn default_stretch() -> f64 {
     1.4
 }
 
+/// Most rocks a scenario may insert (all feeds together): a bound on the time and memory
+/// [`build_world`] takes, far above the paper's chambers (17,220 elements).
+pub const MAX_SCENARIO_BODIES: usize = 1_000_000;
+
+/// Most facets round a drum wall.
+pub const MAX_DRUM_SEGMENTS: u32 = 100_000;
+
+/// Most worker threads a scenario may ask for.
+pub const MAX_SCENARIO_THREADS: usize = 4096;
+
+fn bad_key(key: &str, expected: &str, found: impl std::fmt::Display) -> DemError {
+    DemError::Scenario(format!("key `{key}`: expected {expected}, found {found}"))
+}
+
+fn positive(key: &str, v: f64) -> Result<(), DemError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(bad_key(key, "a finite value > 0", v))
+    }
+}
+
+fn finite_vec(key: &str, v: DVec3) -> Result<(), DemError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(bad_key(key, "three finite numbers", v))
+    }
+}
+
+fn direction(key: &str, v: DVec3) -> Result<(), DemError> {
+    finite_vec(key, v)?;
+    if v.length_squared() > 0.0 && v.length_squared().is_finite() {
+        Ok(())
+    } else {
+        Err(bad_key(key, "a non-zero direction", v))
+    }
+}
+
+fn ordered_box(key: &str, lo: DVec3, hi: DVec3) -> Result<(), DemError> {
+    if lo.is_finite() && hi.is_finite() && lo.cmplt(hi).all() && (hi - lo).is_finite() {
+        Ok(())
+    } else {
+        Err(bad_key(
+            key,
+            "finite corners with min < max on every axis",
+            format!("{lo} .. {hi}"),
+        ))
+    }
+}
+
+fn check_motion(key: &str, m: &WallMotion) -> Result<(), DemError> {
+    match *m {
+        WallMotion::Fixed => Ok(()),
+        WallMotion::Translation { velocity_m_s } => {
+            finite_vec(&format!("{key}.velocity_m_s"), velocity_m_s)
+        }
+        WallMotion::Rotation {
+            axis_point_m,
+            axis,
+            rate_rad_s,
+        } => {
+            finite_vec(&format!("{key}.axis_point_m"), axis_point_m)?;
+            direction(&format!("{key}.axis"), axis)?;
+            if rate_rad_s.is_finite() {
+                Ok(())
+            } else {
+                Err(bad_key(
+                    &format!("{key}.rate_rad_s"),
+                    "a finite rate",
+                    rate_rad_s,
+                ))
+            }
+        }
+        WallMotion::Precession {
+            pivot_m,
+            tilt_rad,
+            precession_rad_s,
+            spin_rad_s,
+        } => {
+            finite_vec(&format!("{key}.pivot_m"), pivot_m)?;
+            for (name, v) in [
+                ("tilt_rad", tilt_rad),
+                ("precession_rad_s", precession_rad_s),
+                ("spin_rad_s", spin_rad_s),
+            ] {
+                if !v.is_finite() {
+                    return Err(bad_key(&format!("{key}.{name}"), "a finite value", v));
+                }
+            }
+            Ok(())
+        }
+    }
+}
+
+fn check_material(key: &str, m: &krossa_contact::Material) -> Result<(), DemError> {
+    positive(&format!("{key}.young_modulus_pa"), m.young_modulus_pa)?;
+    if !(m.poisson_ratio > -1.0 && m.poisson_ratio < 0.5) {
+        return Err(bad_key(
+            &format!("{key}.poisson_ratio"),
+            "a value in (-1, 0.5)",
+            m.poisson_ratio,
+        ));
+    }
+    Ok(())
+}
+
+fn check_contact(key: &str, c: &krossa_contact::ContactParams) -> Result<(), DemError> {
+    if !(0.05..=1.0).contains(&c.restitution) {
+        return Err(bad_key(
+            &format!("{key}.restitution"),
+            "a value in [0.05, 1]",
+            c.restitution,
+        ));
+    }
+    if !(c.friction.is_finite() && c.friction >= 0.0) {
+        return Err(bad_key(
+            &format!("{key}.friction"),
+            "a finite value >= 0",
+            c.friction,
+        ));
+    }
+    Ok(())
+}
+
+impl WallSpec {
+    fn validate(&self, key: &str) -> Result<(), DemError> {
+        check_wear_coefficient(self.name(), self.wear_coefficient_per_pa())
+            .map_err(|e| DemError::Scenario(format!("key `{key}.wear_coefficient_per_pa`: {e}")))?;
+        match self {
+            WallSpec::Box {
+                min_m,
+                max_m,
+                motion,
+                ..
+            } => {
+                ordered_box(&format!("{key}.min_m/max_m"), *min_m, *max_m)?;
+                check_motion(&format!("{key}.motion"), motion)
+            }
+            WallSpec::Drum {
+                center_m,
+                axis,
+                radius_m,
+                length_m,
+                segments,
+                motion,
+                ..
+            } => {
+                finite_vec(&format!("{key}.center_m"), *center_m)?;
+                direction(&format!("{key}.axis"), *axis)?;
+                positive(&format!("{key}.radius_m"), *radius_m)?;
+                positive(&format!("{key}.length_m"), *length_m)?;
+                if !(3..=MAX_DRUM_SEGMENTS).contains(segments) {
+                    return Err(bad_key(
+                        &format!("{key}.segments"),
+                        &format!("3 ..= {MAX_DRUM_SEGMENTS} facets"),
+                        segments,
+                    ));
+                }
+                check_motion(&format!("{key}.motion"), motion)
+            }
+            WallSpec::Plane {
+                center_m,
+                normal,
+                half_size_m,
+                motion,
+                ..
+            } => {
+                finite_vec(&format!("{key}.center_m"), *center_m)?;
+                direction(&format!("{key}.normal"), *normal)?;
+                positive(&format!("{key}.half_size_m"), *half_size_m)?;
+                check_motion(&format!("{key}.motion"), motion)
+            }
+        }
+    }
+}
+
+impl FeedSpec {
+    fn validate(&self, key: &str) -> Result<(), DemError> {
+        if self.count > MAX_SCENARIO_BODIES {
+            return Err(bad_key(
+                &format!("{key}.count"),
+                &format!("at most {MAX_SCENARIO_BODIES} rocks"),
+                self.count,
+            ));
+        }
+        positive(&format!("{key}.size_m"), self.size_m)?;
+        if !(self.stretch_max.is_finite() && self.stretch_max >= 1.0) {
+            return Err(bad_key(
+                &format!("{key}.stretch_max"),
+                "a finite value >= 1",
+                self.stretch_max,
+            ));
+        }
+        ordered_box(
+            &format!("{key}.region_min_m/region_max_m"),
+            self.region_min_m,
+            self.region_max_m,
+        )?;
+        finite_vec(&format!("{key}.velocity_m_s"), self.velocity_m_s)
+    }
+}
+
 impl Scenario {
-    /// Parses a TOML scenario.
+    /// Parses a TOML scenario and checks it ([`Scenario::validate`]).
     ///
     /// # Errors
-    /// [`DemError::Scenario`] with the parser's message (line and column).
+    /// [`DemError::Scenario`] with the parser's message (line and column) or the key of
+    /// the first invalid value.
     pub fn from_toml(text: &str) -> Result<Self, DemError> {
         let s: Self = toml::from_str(text).map_err(|e| DemError::Scenario(e.to_string()))?;
-        for w in &s.walls {
-            check_wear_coefficient(w.name(), w.wear_coefficient_per_pa())
-                .map_err(DemError::Scenario)?;
-        }
+        s.validate()?;
         Ok(s)
+    }
+
+    /// Checks every value that [`build_world`] and a run use: finite and in range, at most
+    /// [`MAX_SCENARIO_BODIES`] rocks in all, at most [`MAX_SCENARIO_THREADS`] threads.
+    ///
+    /// # Errors
+    /// [`DemError::Scenario`] naming the key (`feed[1].size_m`, `walls[0].radius_m`,
+    /// `dem.time_step_s`, ...), what was expected and what was found.
+    pub fn validate(&self) -> Result<(), DemError> {
+        positive("duration_s", self.duration_s)?;
+        if self.threads > MAX_SCENARIO_THREADS {
+            return Err(bad_key(
+                "threads",
+                &format!("0 (all cores) ..= {MAX_SCENARIO_THREADS}"),
+                self.threads,
+            ));
+        }
+        positive("density_kg_m3", self.density_kg_m3)?;
+        positive("dilation_radius_m", self.dilation_radius_m)?;
+        let d = &self.dem;
+        positive("dem.time_step_s", d.time_step_s)?;
+        finite_vec("dem.gravity_m_s2", d.gravity_m_s2)?;
+        check_material("dem.body_material", &d.body_material)?;
+        check_material("dem.wall_material", &d.wall_material)?;
+        check_contact("dem.body_contact", &d.body_contact)?;
+        check_contact("dem.wall_contact", &d.wall_contact)?;
+        if let Some(skin) = d.skin_m {
+            positive("dem.skin_m", skin)?;
+        }
+        ordered_box(
+            "dem.domain_min_m/domain_max_m",
+            d.domain_min_m,
+            d.domain_max_m,
+        )?;
+        if let Some(o) = d.max_initial_overlap_m
+            && !(o.is_finite() && o >= 0.0)
+        {
+            return Err(bad_key(
+                "dem.max_initial_overlap_m",
+                "a finite value >= 0",
+                o,
+            ));
+        }
+        positive("dem.characteristic_speed_m_s", d.characteristic_speed_m_s)?;
+        positive("output.vtk_interval_s", self.output.vtk_interval_s)?;
+        positive("output.sample_rate_hz", self.output.sample_rate_hz)?;
+        if let Some(c) = self.output.checkpoint_interval_s {
+            positive("output.checkpoint_interval_s", c)?;
+        }
+        for (i, w) in self.walls.iter().enumerate() {
+            w.validate(&format!("walls[{i}]"))?;
+        }
+        let mut total = 0usize;
+        for (i, f) in self.feed.iter().enumerate() {
+            f.validate(&format!("feed[{i}]"))?;
+            total = total.saturating_add(f.count);
+        }
+        if total > MAX_SCENARIO_BODIES {
+            return Err(bad_key(
+                "feed[].count",
+                &format!("at most {MAX_SCENARIO_BODIES} rocks in all feeds"),
+                total,
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -580,16 +852,23 @@ pub fn feed_bodies(
         n.y.max(0.0) as usize,
         n.z.max(0.0) as usize,
     );
-    if nx * ny * nz < feed.count {
+    let capacity = nx.saturating_mul(ny).saturating_mul(nz);
+    if capacity < feed.count {
         return Err(DemError::Scenario(format!(
-            "feed region holds {} rocks of size {} m, {} requested",
-            nx * ny * nz,
-            feed.size_m,
-            feed.count
+            "feed region holds {capacity} rocks of size {} m, {} requested",
+            feed.size_m, feed.count
         )));
     }
-    if feed.stretch_max.is_nan() || feed.stretch_max < 1.0 {
-        return Err(DemError::Scenario("stretch_max must be ≥ 1".into()));
+    if !(feed.stretch_max.is_finite() && feed.stretch_max >= 1.0) {
+        return Err(DemError::Scenario(
+            "stretch_max must be finite and ≥ 1".into(),
+        ));
+    }
+    if !(feed.size_m.is_finite() && feed.size_m > 0.0) {
+        return Err(DemError::Scenario(format!(
+            "size_m must be finite and > 0, got {}",
+            feed.size_m
+        )));
     }
     let mut out = Vec::with_capacity(feed.count);
     for k in 0..feed.count {
@@ -622,25 +901,40 @@ pub fn feed_bodies(
     Ok(out)
 }
 
-/// Builds the world of a scenario (walls, then every feed).
+/// Builds the world of a scenario (walls, then every feed) after
+/// [`Scenario::validate`].
 ///
 /// # Errors
-/// Any invalid part of the scenario.
+/// Any invalid part of the scenario, naming its key: `walls[i]` or `feed[i]` for a wall
+/// or a rock that cannot be built or placed, `dem.time_step_s` for a step above twice
+/// the stable one.
 pub fn build_world(s: &Scenario) -> Result<World, DemError> {
+    s.validate()?;
+    let in_key = |key: String| move |e: DemError| DemError::Scenario(format!("key `{key}`: {e}"));
     let walls = s
         .walls
         .iter()
-        .map(WallSpec::build)
+        .enumerate()
+        .map(|(i, w)| w.build().map_err(in_key(format!("walls[{i}]"))))
         .collect::<Result<Vec<_>, _>>()?;
     let mut rng = ChaCha8Rng::seed_from_u64(s.seed);
     let mut bodies = Vec::new();
-    for f in &s.feed {
-        bodies.extend(feed_bodies(
-            f,
-            s.dilation_radius_m,
-            s.density_kg_m3,
-            &mut rng,
-        )?);
+    // First body index of each feed, to name the feed of a body the world refuses.
+    let mut feed_start = Vec::with_capacity(s.feed.len());
+    for (i, f) in s.feed.iter().enumerate() {
+        feed_start.push(bodies.len());
+        bodies.extend(
+            feed_bodies(f, s.dilation_radius_m, s.density_kg_m3, &mut rng)
+                .map_err(in_key(format!("feed[{i}]")))?,
+        );
     }
-    World::new(s.dem.clone(), walls, bodies)
+    let feed_of = |body: usize| feed_start.partition_point(|&start| start <= body).max(1) - 1;
+    World::new(s.dem.clone(), walls, bodies).map_err(|e| match e {
+        DemError::InvalidBody { body, .. } | DemError::InitialOverlap { a: body, .. } => {
+            in_key(format!("feed[{}]", feed_of(body)))(e)
+        }
+        DemError::TimeStepTooLarge { .. } => in_key("dem.time_step_s".into())(e),
+        DemError::InvalidConfig(_) | DemError::Contact(_) => in_key("dem".into())(e),
+        other => other,
+    })
 }

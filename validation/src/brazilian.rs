@@ -92,6 +92,13 @@ impl Default for BrazilianConfig {
     }
 }
 
+/// Most elements of a disc mesh ([`BrazilianConfig::validate`] refuses larger `rings` and
+/// `layers`): a bound on memory and run time far above the mesh study's 2,646.
+pub const MAX_DISC_ELEMENTS: usize = 1_000_000;
+
+/// Most worker threads a configuration may ask for.
+pub const MAX_THREADS: usize = 4096;
+
 fn invalid(key: &'static str, value: f64, expected: impl Into<String>) -> ValidationError {
     ValidationError::InvalidParameter {
         key,
@@ -152,6 +159,40 @@ impl BrazilianConfig {
             if v == 0 {
                 return Err(invalid(key, 0.0, "at least 1"));
             }
+        }
+        if self.threads > MAX_THREADS {
+            return Err(invalid(
+                "threads",
+                self.threads as f64,
+                format!("at most {MAX_THREADS}"),
+            ));
+        }
+        // The structured disc has 6 k triangles in ring k, so 6 rings² per layer, and
+        // 3 tetrahedra per prism: bound the mesh before building it.
+        let elements = self
+            .rings
+            .checked_mul(self.rings)
+            .and_then(|r2| r2.checked_mul(18))
+            .and_then(|n| n.checked_mul(self.layers));
+        if elements.is_none_or(|n| n > MAX_DISC_ELEMENTS) {
+            let key =
+                if self.rings.saturating_mul(self.rings).saturating_mul(18) > MAX_DISC_ELEMENTS {
+                    "rings"
+                } else {
+                    "layers"
+                };
+            return Err(invalid(
+                key,
+                if key == "rings" {
+                    self.rings
+                } else {
+                    self.layers
+                } as f64,
+                format!(
+                    "a disc of at most {MAX_DISC_ELEMENTS} elements (18 rings² layers; rings = {}, layers = {})",
+                    self.rings, self.layers
+                ),
+            ));
         }
         self.bond.validate()?;
         let mesh = disc_mesh(

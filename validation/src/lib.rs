@@ -13,7 +13,8 @@ mod error;
 mod study;
 
 pub use brazilian::{
-    BrazilianConfig, BrazilianResult, brazilian_stable_time_step_s, run_brazilian,
+    BrazilianConfig, BrazilianResult, MAX_DISC_ELEMENTS, MAX_THREADS, brazilian_stable_time_step_s,
+    run_brazilian,
 };
 pub use disc::disc_mesh;
 pub use error::{Result, ValidationError};

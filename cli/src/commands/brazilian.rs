@@ -45,13 +45,17 @@ pub struct BrazilianArgs {
 fn read_config(args: &BrazilianArgs) -> Result<BrazilianConfig> {
     let cfg = match &args.config {
         Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("cannot read {}", path.display()))?;
+            let text = crate::pipeline::read_text(path)?;
             toml::from_str(&text).with_context(|| format!("{}", path.display()))?
         }
         None => BrazilianConfig::default(),
     };
-    cfg.validate()?;
+    match &args.config {
+        Some(path) => cfg
+            .validate()
+            .with_context(|| format!("{}: invalid configuration", path.display()))?,
+        None => cfg.validate()?,
+    }
     Ok(cfg)
 }
 

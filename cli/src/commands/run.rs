@@ -68,8 +68,7 @@ fn write_frame(
 
 /// Runs `krossa run`.
 pub fn run(args: &RunArgs) -> Result<()> {
-    let text = std::fs::read_to_string(&args.scenario)
-        .with_context(|| format!("cannot read {}", args.scenario.display()))?;
+    let text = crate::pipeline::read_text(&args.scenario)?;
     let scenario =
         Scenario::from_toml(&text).with_context(|| format!("{}", args.scenario.display()))?;
     let mut world =
