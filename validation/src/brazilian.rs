@@ -119,6 +119,13 @@ pub const DEFAULT_PLATEN_SPEED_M_S: f64 = 1.0;
 /// Default platen speed ramp, s.
 pub const DEFAULT_PLATEN_RAMP_S: f64 = 2.0e-4;
 
+/// Most elements of a disc mesh ([`BrazilianConfig::validate`] refuses larger `rings` and
+/// `layers`): a bound on memory and run time far above the mesh study's 2,646.
+pub const MAX_DISC_ELEMENTS: usize = 1_000_000;
+
+/// Most worker threads a configuration may ask for.
+pub const MAX_THREADS: usize = 4096;
+
 fn invalid(key: &'static str, value: f64, expected: impl Into<String>) -> ValidationError {
     ValidationError::InvalidParameter {
         key,
@@ -179,14 +186,48 @@ impl BrazilianConfig {
             ));
         }
         for (key, v, max) in [
-            ("rings", self.rings, 64),
-            ("layers", self.layers, 64),
+            ("rings", self.rings, MAX_DISC_ELEMENTS),
+            ("layers", self.layers, MAX_DISC_ELEMENTS),
             ("sample_every_steps", self.sample_every_steps, 1_000_000),
-            ("threads", self.threads, 1024),
+            ("threads", self.threads, MAX_THREADS),
         ] {
             if v == 0 || v > max {
                 return Err(invalid(key, v as f64, format!("an integer in 1..={max}")));
             }
+        }
+        if self.threads > MAX_THREADS {
+            return Err(invalid(
+                "threads",
+                self.threads as f64,
+                format!("at most {MAX_THREADS}"),
+            ));
+        }
+        // The structured disc has 6 k triangles in ring k, so 6 rings² per layer, and
+        // 3 tetrahedra per prism: bound the mesh before building it.
+        let elements = self
+            .rings
+            .checked_mul(self.rings)
+            .and_then(|r2| r2.checked_mul(18))
+            .and_then(|n| n.checked_mul(self.layers));
+        if elements.is_none_or(|n| n > MAX_DISC_ELEMENTS) {
+            let key =
+                if self.rings.saturating_mul(self.rings).saturating_mul(18) > MAX_DISC_ELEMENTS {
+                    "rings"
+                } else {
+                    "layers"
+                };
+            return Err(invalid(
+                key,
+                if key == "rings" {
+                    self.rings
+                } else {
+                    self.layers
+                } as f64,
+                format!(
+                    "a disc of at most {MAX_DISC_ELEMENTS} elements (18 rings² layers; rings = {}, layers = {})",
+                    self.rings, self.layers
+                ),
+            ));
         }
         self.bond.validate()?;
         let mesh = disc_mesh(

@@ -254,8 +254,7 @@ fn read_checkpoint(path: &Path) -> Result<Vec<u8>> {
 
 /// Runs `krossa run`.
 pub fn run(args: &RunArgs) -> Result<()> {
-    let text = fs::read_to_string(&args.scenario)
-        .with_context(|| format!("cannot read {}", args.scenario.display()))?;
+    let text = crate::pipeline::read_text(&args.scenario)?;
     let scenario =
         Scenario::from_toml(&text).with_context(|| format!("{}", args.scenario.display()))?;
     let schedule =
