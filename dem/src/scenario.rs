@@ -264,6 +264,21 @@ fn check_motion(key: &str, m: &WallMotion) -> Result<(), DemError> {
         WallMotion::Translation { velocity_m_s } => {
             finite_vec(&format!("{key}.velocity_m_s"), velocity_m_s)
         }
+        WallMotion::RampedTranslation {
+            velocity_m_s,
+            ramp_s,
+        } => {
+            finite_vec(&format!("{key}.velocity_m_s"), velocity_m_s)?;
+            if ramp_s.is_finite() && ramp_s >= 0.0 {
+                Ok(())
+            } else {
+                Err(bad_key(
+                    &format!("{key}.ramp_s"),
+                    "a finite value >= 0",
+                    ramp_s,
+                ))
+            }
+        }
         WallMotion::Rotation {
             axis_point_m,
             axis,
@@ -944,18 +959,15 @@ pub fn build_world(s: &Scenario) -> Result<World, DemError> {
                 .map_err(in_key(format!("feed[{i}]")))?,
         );
     }
-    let mut world = World::new(s.dem.clone(), walls, bodies)?;
-    world.set_scenario_hash(s.content_hash());
-    Ok(world)
-    }
-
     let feed_of = |body: usize| feed_start.partition_point(|&start| start <= body).max(1) - 1;
-    World::new(s.dem.clone(), walls, bodies).map_err(|e| match e {
+    let mut world = World::new(s.dem.clone(), walls, bodies).map_err(|e| match e {
         DemError::InvalidBody { body, .. } | DemError::InitialOverlap { a: body, .. } => {
             in_key(format!("feed[{}]", feed_of(body)))(e)
         }
         DemError::TimeStepTooLarge { .. } => in_key("dem.time_step_s".into())(e),
         DemError::InvalidConfig(_) | DemError::Contact(_) => in_key("dem".into())(e),
         other => other,
-    })
+    })?;
+    world.set_scenario_hash(s.content_hash());
+    Ok(world)
 }
