@@ -30,6 +30,13 @@
 //! [`World::take_wall_samples`] raises the triangle's peak pressure to its mean normal
 //! force / area if larger ([`World::wall_wear`], [`World::wear_depth_m`], [`WallWear`]).
 //!
+//! Frames: [`bodies_vtu`] and [`wall_vtu`] write VTK unstructured grids, binary (raw
+//! appended) by default or ASCII ([`VtuEncoding`]); tetrahedral cores are `VTK_TETRA`
+//! cells, other cores `VTK_POLYHEDRON`. The bodies carry `rock_id` ([`World::rock_ids`]:
+//! the rock an element belongs to, recorded per bonded rock in [`RockRecord`]),
+//! `fragment_id` ([`World::fragment_ids`]) and `damage` ([`World::element_damage`]),
+//! computed when a frame is written, never in the step.
+//!
 //! Stable step: dt_c = 0.17 √(m_min/k_max) ([`World::stable_time_step`]); a larger
 //! dt is reported by [`World::time_step_warning`], above 2 dt_c the world refuses to run
 //! unless [`DemConfig::allow_unstable_time_step`].
@@ -55,6 +62,7 @@ mod backend;
 mod body;
 mod integrate;
 mod output;
+mod rocks;
 mod scenario;
 pub mod scenes;
 mod wall;
@@ -63,13 +71,13 @@ mod world;
 pub use backend::{Backend, CpuBackend};
 pub use body::BodyInit;
 pub use integrate::{angular_velocity, free_rotation, kick, rotational_energy};
-pub use output::{WallSeries, bodies_vtu, pvd_collection, wall_vtu};
+pub use output::{VtuEncoding, WallSeries, bodies_vtu, pvd_collection, wall_vtu};
 pub use scenario::{
     FeedSpec, OutputSpec, Scenario, ShapeKind, WallSpec, build_world, feed_bodies,
     generated_rock_body, rock_body,
 };
 pub use wall::{Wall, WallMotion, WallPlacement, WallWear};
-pub use world::{Bodies, DemConfig, Events, PhaseTimes, WallLoad, World, WorldState};
+pub use world::{Bodies, DemConfig, Events, PhaseTimes, RockRecord, WallLoad, World, WorldState};
 
 /// Errors of the DEM engine.
 #[derive(Debug, thiserror::Error)]

@@ -202,6 +202,21 @@ pub struct WorldState {
     pub broken_faces: Vec<u32>,
     /// Elastic energy stored in the bonds at the last force evaluation (J).
     pub bond_energy_j: f64,
+    /// The bonded rocks, in the order they were added (element ranges ascending).
+    #[serde(default)]
+    pub rocks: Vec<RockRecord>,
+}
+
+/// One bonded rock: which bodies are its elements, and the id it is known by.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RockRecord {
+    /// The rock's id: the rigid body it replaced ([`World::break_rock`]), or its first
+    /// element ([`World::add_bonded_rock`]).
+    pub rock_id: u32,
+    /// Index of its first element body.
+    pub first_body: u32,
+    /// Number of its element bodies (consecutive from `first_body`).
+    pub bodies: u32,
 }
 
 /// A DEM world: settings, walls and state.
@@ -1357,6 +1372,11 @@ impl World {
             frames: &frames,
         }])?;
         self.settle_new_bodies(first)?;
+        self.state.rocks.push(RockRecord {
+            rock_id: first as u32,
+            first_body: first as u32,
+            bodies: range.len() as u32,
+        });
         Ok(range)
     }
 
@@ -1420,7 +1440,12 @@ impl World {
         // centre, which is the same point for a mesh that fills the body.
         let rock = BreakableRock::from_mesh(&world, density_kg_m3)?;
         let v_c = v + w.cross(rock.centre_of_mass_mesh_m - x);
-        self.add_bonded_rock(&world, dilation_radius_m, density_kg_m3, law, v_c, w)
+        let range = self.add_bonded_rock(&world, dilation_radius_m, density_kg_m3, law, v_c, w)?;
+        if let Some(record) = self.state.rocks.last_mut() {
+            // The elements keep the rock's identity: the rigid body they replace.
+            record.rock_id = i as u32;
+        }
+        Ok(range)
     }
 
     /// The face bonds (`None` before the first bonded rock).

@@ -121,7 +121,13 @@ fn wear_work_on_a_translating_plate_is_m_g_v_t() {
     );
     // The wall frames carry the fields.
     let forces = w.take_triangle_forces();
-    let vtu = krossa_dem::wall_vtu(&w, 0, &forces[0]);
+    let vtu = String::from_utf8(krossa_dem::wall_vtu(
+        &w,
+        0,
+        &forces[0],
+        krossa_dem::VtuEncoding::Ascii,
+    ))
+    .unwrap();
     for name in ["wear_depth", "wear_work", "peak_pressure", "pressure"] {
         assert!(vtu.contains(&format!("Name=\"{name}\"")), "{name}");
     }

@@ -324,6 +324,20 @@ impl BondSet {
         self.element_vertices_body[element]
     }
 
+    /// The largest damage over the node springs of element `e`'s bonded faces (1 for a
+    /// spring broken at onset); 0 for an element with no bonded face or out of range.
+    /// For output (a crack in a VTU frame), not for the step.
+    pub fn element_max_damage(&self, element: usize) -> f64 {
+        let Some(faces) = self.element_faces.get(element) else {
+            return 0.0;
+        };
+        faces
+            .iter()
+            .filter(|&&f| f != NO_FACE)
+            .flat_map(|&f| self.springs[f as usize].iter().map(|s| s.damage))
+            .fold(0.0, f64::max)
+    }
+
     /// Whether element `e` belongs to one of the bonded rocks.
     pub fn element_in_rock(&self, element: usize) -> bool {
         self.element_in_rock.get(element).copied().unwrap_or(false)

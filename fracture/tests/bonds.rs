@@ -275,6 +275,35 @@ fn thread_count_determinism() {
     }
 }
 
+/// `element_max_damage` equals the largest spring damage over the faces that name the
+/// element (found by scanning every face, not through the element's face slots), on a
+/// 2×2×2-cell rock (48 elements) shaken until springs soften and some break; 0 for an
+/// index past the set.
+#[test]
+fn element_max_damage_is_the_largest_over_its_springs() {
+    let mut sc = scene(&kuhn_box([2, 2, 2], 0.01, [0.0; 3]), law(|_| {}));
+    let mut s = soa(&sc.states);
+    for step in 1..=6 {
+        for (e, x) in s.x.iter_mut().enumerate() {
+            let a = e as f64 + step as f64;
+            *x += DVec3::new(a.sin(), (1.7 * a).cos(), (0.3 * a).sin()) * 8e-6;
+        }
+        forces(&mut sc.bonds, &s);
+    }
+    let n = sc.bonds.element_count();
+    let mut expected = vec![0.0f64; n];
+    for (face, springs) in sc.bonds.faces().iter().zip(sc.bonds.spring_states()) {
+        let d = springs.iter().map(|sp| sp.damage).fold(0.0, f64::max);
+        for e in face.elements {
+            expected[e as usize] = expected[e as usize].max(d);
+        }
+    }
+    let got: Vec<f64> = (0..n).map(|e| sc.bonds.element_max_damage(e)).collect();
+    assert_eq!(got, expected);
+    assert!(got.iter().any(|&d| d > 0.0 && d < 1.0), "{got:?}");
+    assert_eq!(sc.bonds.element_max_damage(n), 0.0);
+}
+
 /// A 4×4×4-cell unit cube (384 elements); the half x > 0.5 is pulled off in +x until every
 /// bond across the plane has broken: exactly the plane's faces break (4·4·2 = 32), two
 /// fragments of half the mass each (1e-12), sieve size 1 m for both (halves are

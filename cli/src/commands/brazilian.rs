@@ -40,6 +40,9 @@ pub struct BrazilianArgs {
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
+    /// Write the VTU frames as ASCII text instead of zlib-compressed binary.
+    #[arg(long)]
+    pub ascii_vtu: bool,
 }
 
 fn read_config(args: &BrazilianArgs) -> Result<BrazilianConfig> {
@@ -133,7 +136,15 @@ pub fn run(args: &BrazilianArgs) -> Result<()> {
     let r = run_brazilian(&cfg, |world, k| {
         if args.frame_every > 0 && k % args.frame_every == 0 && frame_error.is_none() {
             let name = format!("frame_{:05}.vtu", frames.len());
-            match out.add(&name, krossa_dem::bodies_vtu(world)) {
+            let encoding = if args.ascii_vtu {
+                krossa_dem::VtuEncoding::Ascii
+            } else {
+                krossa_dem::VtuEncoding::default()
+            };
+            let written = krossa_dem::bodies_vtu(world, encoding)
+                .map_err(anyhow::Error::from)
+                .and_then(|bytes| out.add(&name, bytes));
+            match written {
                 Ok(()) => frames.push((world.time_s(), name)),
                 Err(e) => frame_error = Some(e),
             }

@@ -8,7 +8,7 @@
 //! interrupted run leaves complete files and a checkpoint to resume from.
 
 use anyhow::{Context, Result, bail};
-use krossa_dem::{Backend, CpuBackend, Scenario, WallSeries, World, build_world};
+use krossa_dem::{Backend, CpuBackend, Scenario, VtuEncoding, WallSeries, World, build_world};
 use std::path::{Path, PathBuf};
 
 use crate::output::write_atomic;
@@ -27,6 +27,9 @@ pub struct RunArgs {
     /// Continue from a checkpoint written by a run of the same scenario.
     #[arg(long)]
     pub resume: Option<PathBuf>,
+    /// Write the VTU frames as ASCII text instead of zlib-compressed binary.
+    #[arg(long)]
+    pub ascii_vtu: bool,
 }
 
 fn write_frame(
@@ -34,19 +37,17 @@ fn write_frame(
     world: &mut World,
     frame: usize,
     frames: &mut Vec<(f64, usize)>,
+    encoding: VtuEncoding,
 ) -> Result<()> {
     let t = world.time_s();
     write_atomic(
         &out.join(format!("bodies_{frame:05}.vtu")),
-        krossa_dem::bodies_vtu(world).as_bytes(),
+        &krossa_dem::bodies_vtu(world, encoding)?,
     )?;
     let forces = world.take_triangle_forces();
     for (w, wall) in world.walls().iter().enumerate() {
-        let text = krossa_dem::wall_vtu(world, w, &forces[w]);
-        write_atomic(
-            &out.join(format!("{}_{frame:05}.vtu", wall.name)),
-            text.as_bytes(),
-        )?;
+        let bytes = krossa_dem::wall_vtu(world, w, &forces[w], encoding);
+        write_atomic(&out.join(format!("{}_{frame:05}.vtu", wall.name)), &bytes)?;
     }
     frames.push((t, frame));
     let list = |stem: &str| -> Vec<(f64, String)> {
@@ -101,11 +102,16 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let total = (scenario.duration_s / dt).round() as u64;
     let first_step = world.state().step;
 
+    let encoding = if args.ascii_vtu {
+        VtuEncoding::Ascii
+    } else {
+        VtuEncoding::default()
+    };
     let mut series = WallSeries::new(&world);
     let mut frames = Vec::new();
     let mut frame = (first_step / frame_every) as usize;
     if first_step == 0 {
-        write_frame(out, &mut world, frame, &mut frames)?;
+        write_frame(out, &mut world, frame, &mut frames, encoding)?;
         frame += 1;
     }
     let started = std::time::Instant::now();
@@ -123,7 +129,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
             series.sample(&mut world);
         }
         if step % frame_every == 0 {
-            write_frame(out, &mut world, frame, &mut frames)?;
+            write_frame(out, &mut world, frame, &mut frames, encoding)?;
             frame += 1;
         }
         if checkpoint_every.is_some_and(|c| step % c == 0) {
