@@ -33,7 +33,7 @@ use anyhow::{Context, Result, bail};
 use glam::DVec3;
 use krossa_dem::{
     Backend, CheckpointHeader, CpuBackend, RunDriver, RunOutcome, RunSink, Scenario, Schedule,
-    WallLoad, WallSeries, World, build_world,
+    VtuEncoding, WallLoad, WallSeries, World, build_world,
 };
 use std::fs;
 use std::io::Write;
@@ -65,6 +65,9 @@ pub struct RunArgs {
     /// DIR/checkpoint.msgpack); the outputs in --out are continued.
     #[arg(long)]
     pub resume: Option<PathBuf>,
+    /// Write the VTU frames as ASCII text instead of zlib-compressed binary.
+    #[arg(long)]
+    pub ascii_vtu: bool,
 }
 
 /// The streaming writer of a run directory: the driver's sink.
@@ -79,6 +82,8 @@ struct RunDir {
     progress: Progress,
     /// The step this invocation started at.
     first_step: u64,
+    /// How the VTU frames are encoded.
+    encoding: VtuEncoding,
 }
 
 impl RunDir {
@@ -119,13 +124,13 @@ impl RunSink for RunDir {
     fn frame(&mut self, world: &World, index: u64, triangle_forces_n: &[Vec<DVec3>]) -> Result<()> {
         write_atomic(
             &self.path(&format!("bodies_{index:05}.vtu")),
-            krossa_dem::bodies_vtu(world).as_ref(),
+            &krossa_dem::bodies_vtu(world, self.encoding)?,
         )?;
         for (w, name) in self.wall_names.iter().enumerate() {
             let forces = triangle_forces_n.get(w).map_or(&[][..], Vec::as_slice);
             write_atomic(
                 &self.path(&format!("{name}_{index:05}.vtu")),
-                krossa_dem::wall_vtu(world, w, forces).as_ref(),
+                &krossa_dem::wall_vtu(world, w, forces, self.encoding),
             )?;
         }
         self.frames.retain(|&(_, k)| k < index);
@@ -310,6 +315,11 @@ pub fn run(args: &RunArgs) -> Result<()> {
             world.bodies().len() as u64,
         ),
         first_step,
+        encoding: if args.ascii_vtu {
+            VtuEncoding::Ascii
+        } else {
+            VtuEncoding::default()
+        },
     };
     if resume_time.is_some()
         && let Some(last) = schedule.last_frame_until(first_step)
