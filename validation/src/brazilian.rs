@@ -15,15 +15,21 @@
 //! elastic solution for a line load across a disc); at the peak sample, the ratio of
 //! kinetic energy to the elastic energy in the bonds (quasi-static when ≪ 1).
 //!
-//! **Failure census** ([`FailureCensus`]): at the peak, at the first sample after it where
-//! the force is below 80 % of the peak, and at the end, the node springs that have reached
+//! **Peak = failure.** The peak is the largest force up to the disc's failure: the first
+//! sample where, with bonds broken, the force falls below `failure_drop_fraction` (75 %)
+//! of the peak so far. From then on the peak is frozen: fragments pinched between the
+//! platens later give short force spikes (stiff rock-on-steel Hertz contacts) that can
+//! exceed it and are not the disc's strength (`max_force_n` reports the largest).
+//!
+//! **Failure census** ([`FailureCensus`]): at the peak, at the failure sample, and at the
+//! end, the node springs that have reached
 //! onset and that have broken, by cause (tension cut-off, Mohr-Coulomb shear, energy cap:
 //! [`krossa_fracture::OnsetMode`]) and by where their node is: `platen` (|y| ≥ 0.7 R and
 //! |x| < 0.3 R, the loaded ends), `centre_line` (|x| < 0.15 R elsewhere: the band of the
 //! splitting crack) and `elsewhere`.
 //!
-//! **Stop rule: past the global peak.** The run stops when bonds have broken, the force has
-//! fallen below `stop_fraction` of the peak after the peak *and* the disc is split: its two
+//! **Stop rule: past the global peak.** The run stops when the disc has failed, the force
+//! has fallen below `stop_fraction` of the peak *and* the disc is split: its two
 //! largest fragments each hold at least `split_fraction` of its mass. A dip that leaves the
 //! disc whole (a transient) does not stop it; `max_approach_m` always does.
 //!
@@ -77,8 +83,12 @@ pub struct BrazilianConfig {
     pub time_step_s: Option<f64>,
     /// Steps per curve sample.
     pub sample_every_steps: usize,
-    /// Stop once the force has fallen below this fraction of the peak after the peak (and
-    /// the disc is split).
+    /// The disc has failed when, with bonds broken, the force falls below this fraction of
+    /// the peak so far: the peak is then frozen (the strength), whatever the force does
+    /// later.
+    pub failure_drop_fraction: f64,
+    /// Stop once the disc has failed, the force has fallen below this fraction of the peak
+    /// and the disc is split.
     pub stop_fraction: f64,
     /// The disc counts as split when its two largest fragments each hold at least this
     /// fraction of its mass.
@@ -106,6 +116,7 @@ impl Default for BrazilianConfig {
             time_step_fraction: 0.8,
             time_step_s: None,
             sample_every_steps: 20,
+            failure_drop_fraction: 0.75,
             stop_fraction: 0.3,
             split_fraction: 0.3,
             max_approach_m: 8e-3,
@@ -176,6 +187,13 @@ impl BrazilianConfig {
                 "stop_fraction",
                 self.stop_fraction,
                 "a value in (0, 1)",
+            ));
+        }
+        if !(self.failure_drop_fraction > self.stop_fraction && self.failure_drop_fraction < 1.0) {
+            return Err(invalid(
+                "failure_drop_fraction",
+                self.failure_drop_fraction,
+                "a value in (stop_fraction, 1)",
             ));
         }
         if !(self.split_fraction > 0.0 && self.split_fraction <= 0.5) {
@@ -446,9 +464,12 @@ pub struct BrazilianResult {
     pub kinetic_to_elastic_at_peak: f64,
     /// The failure census at the peak.
     pub census_at_peak: FailureCensus,
-    /// The census at the first sample past the peak with less than 80% of its force
-    /// (absent if the force never fell that far).
+    /// The census at the failure: the first sample past the peak with less than
+    /// `failure_drop_fraction` of its force (absent if the force never fell that far).
     pub census_after_peak: Option<FailureCensus>,
+    /// The largest force of the whole run, N (after the failure, fragments struck by the
+    /// platens can exceed the peak: this is not the strength).
+    pub max_force_n: f64,
     /// The census at the end of the run.
     pub census_at_end: FailureCensus,
     /// Elements.
@@ -593,6 +614,8 @@ pub fn run_brazilian(
     let started = Instant::now();
     let mut steps = 0u64;
     let mut split = false;
+    let mut failed = false;
+    let mut max_force = 0.0f64;
     loop {
         for _ in 0..cfg.sample_every_steps {
             world.step(&pool)?;
@@ -607,18 +630,23 @@ pub fn run_brazilian(
             (2.0 * cfg.platen_displacement_m(world.time_s()) - 2.0 * cfg.platen_gap_m).max(0.0);
         curve.push((approach, force));
         on_sample(&world, curve.len() - 1);
-        if force > peak {
-            peak = force;
-            peak_disp = approach;
-            let elastic = world.state().bond_energy_j;
-            ratio = world.kinetic_energy() / elastic.max(f64::MIN_POSITIVE);
-            census_at_peak = census(&world, radius, approach, force);
-            census_after_peak = None;
-        } else if census_after_peak.is_none() && force < 0.8 * peak {
-            census_after_peak = Some(census(&world, radius, approach, force));
-        }
         let broken = world.bonds().is_some_and(|b| b.totals().broken_faces > 0);
-        if broken && force < cfg.stop_fraction * peak && approach > peak_disp {
+        if !failed {
+            if force > peak {
+                peak = force;
+                peak_disp = approach;
+                let elastic = world.state().bond_energy_j;
+                ratio = world.kinetic_energy() / elastic.max(f64::MIN_POSITIVE);
+                census_at_peak = census(&world, radius, approach, force);
+            } else if broken && force < cfg.failure_drop_fraction * peak {
+                // The disc has failed: later force spikes (fragments rattling against
+                // the platens) are not its strength.
+                failed = true;
+                census_after_peak = Some(census(&world, radius, approach, force));
+            }
+        }
+        max_force = max_force.max(force);
+        if failed && force < cfg.stop_fraction * peak {
             // A candidate stop: only a split disc is past its global peak.
             split = is_split(&fragment_ranks(&world, &masses)?.0, cfg.split_fraction);
             if split {
@@ -678,6 +706,7 @@ pub fn run_brazilian(
         kinetic_to_elastic_at_peak: ratio,
         census_at_peak,
         census_after_peak,
+        max_force_n: max_force,
         census_at_end,
         elements,
         time_step_s: dt,

@@ -5,10 +5,11 @@
 
 use crate::output::OutDir;
 use crate::plot::{LinePlot, PALETTE, PolygonMap, Series, render};
+use crate::progress::Progress;
 use anyhow::{Context, Result, bail};
 use krossa_validation::{
     BrazilianConfig, BrazilianResult, ConvergenceRow, FailureCensus, Refinement,
-    calibrate_normal_strength, run_brazilian, run_convergence,
+    brazilian_stable_time_step_s, calibrate_normal_strength, run_brazilian, run_convergence,
 };
 use plotters::style::RGBColor;
 use std::fmt::Write as _;
@@ -148,6 +149,8 @@ fn summary_json(cfg: &BrazilianConfig, r: &BrazilianResult) -> serde_json::Value
     serde_json::json!({
         "peak_force_n": r.peak_force_n,
         "peak_displacement_m": r.peak_displacement_m,
+        "max_force_n": r.max_force_n,
+        "failure_drop_fraction": cfg.failure_drop_fraction,
         "tensile_strength_pa": r.tensile_strength_pa,
         "diameter_m": r.diameter_m,
         "thickness_m": r.thickness_m,
@@ -331,7 +334,22 @@ pub fn run(args: &BrazilianArgs) -> Result<()> {
     let mut out = OutDir::new(&args.out)?;
     let mut frames: Vec<(f64, String)> = Vec::new();
     let mut frame_error: Option<anyhow::Error> = None;
+    // The bar's total is the run to `max_approach_m`; a run that splits the disc ends
+    // sooner, so its ETA is an upper bound.
+    let dt = match cfg.time_step_s {
+        Some(dt) => dt,
+        None => cfg.time_step_fraction * brazilian_stable_time_step_s(&cfg)?,
+    };
+    let t_max = 0.5 * cfg.max_approach_m / cfg.platen_speed_m_s
+        + cfg.platen_gap_m / cfg.platen_speed_m_s
+        + 0.5 * cfg.platen_ramp_s;
+    let elements = 18 * cfg.rings * cfg.rings * cfg.layers;
+    let mut progress = Progress::new("brazilian", (t_max / dt) as u64, elements as u64);
     let r = run_brazilian(&cfg, |world, k| {
+        progress.update(
+            world.state().step,
+            &format!("t = {:.3} ms", world.time_s() * 1e3),
+        );
         if args.frame_every > 0 && k % args.frame_every == 0 && frame_error.is_none() {
             let name = format!("frame_{:05}.vtu", frames.len());
             let encoding = if args.ascii_vtu {
@@ -348,6 +366,7 @@ pub fn run(args: &BrazilianArgs) -> Result<()> {
             }
         }
     })?;
+    progress.finish();
     if let Some(e) = frame_error {
         return Err(e);
     }
