@@ -24,10 +24,8 @@ fn chain(c: &mut Criterion) {
         bin_width_pa: None,
     };
     let run = || {
-        let r = synthetic(&spec);
-        let csv = to_csv(&spec, &r);
-        let record =
-            krossa_loads::LoadSeries::new(r.time_s, r.force_n, r.moment_nm).expect("valid record");
+        let record = synthetic(&spec);
+        let csv = to_csv(&spec, &record);
         run_case(
             "bench",
             &record,

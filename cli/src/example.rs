@@ -17,6 +17,7 @@
 //! the pivot is M = r × F, plus a small rolling-resistance torque about the
 //! axis.
 
+use krossa_loads::LoadSeries;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
@@ -104,17 +105,6 @@ impl SyntheticSpec {
     }
 }
 
-/// A mantle-load record: time and force/moment about the pivot.
-#[derive(Debug, Clone)]
-pub struct Record {
-    /// Sample times (s).
-    pub time_s: Vec<f64>,
-    /// Force on the mantle (N).
-    pub force_n: Vec<[f64; 3]>,
-    /// Moment on the mantle about the pivot (N·m).
-    pub moment_nm: Vec<[f64; 3]>,
-}
-
 /// Exponential variate with mean 1.
 fn exp1(rng: &mut ChaCha8Rng) -> f64 {
     -(1.0 - rng.random::<f64>()).ln()
@@ -127,13 +117,14 @@ fn normal(rng: &mut ChaCha8Rng) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos()
 }
 
-/// Generates the record. Deterministic for a given spec.
-pub fn synthetic(spec: &SyntheticSpec) -> Record {
+/// Generates the record. Deterministic for a given spec; valid (see
+/// [`LoadSeries::validate`]) when `duration_s · rate_hz` rounds to 2 or more.
+pub fn synthetic(spec: &SyntheticSpec) -> LoadSeries {
     let n = (spec.duration_s * spec.rate_hz).round() as usize;
     let dt = 1.0 / spec.rate_hz;
     let omega = 2.0 * PI * spec.eccentric_rpm / 60.0;
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
-    let mut record = Record {
+    let mut record = LoadSeries {
         time_s: Vec::with_capacity(n),
         force_n: Vec::with_capacity(n),
         moment_nm: Vec::with_capacity(n),
@@ -191,38 +182,21 @@ pub fn synthetic(spec: &SyntheticSpec) -> Record {
     record
 }
 
-/// The CSV header of a load record.
-pub const LOAD_COLUMNS: [&str; 7] = ["time_s", "fx_n", "fy_n", "fz_n", "mx_nm", "my_nm", "mz_nm"];
-
-/// The record as CSV with a `#` comment that labels it synthetic.
-pub fn to_csv(spec: &SyntheticSpec, record: &Record) -> String {
-    use std::fmt::Write;
-    let mut s = String::with_capacity(record.time_s.len() * 100);
-    let _ = writeln!(
-        s,
-        "# SYNTHETIC mantle-load record from `krossa example loads` (not a DEM result): case {}, seed {}, {} s at {} Hz, eccentric {} rpm",
+/// The record as a load record ([`krossa_loads::record`]) with `#` comments
+/// that label it synthetic.
+pub fn to_csv(spec: &SyntheticSpec, record: &LoadSeries) -> String {
+    let origin = format!(
+        "SYNTHETIC mantle-load record from `krossa example loads` (not a DEM result): case {}, seed {}, {} s at {} Hz, eccentric {} rpm",
         spec.case.name(),
         spec.seed,
         spec.duration_s,
         spec.rate_hz,
         spec.eccentric_rpm
     );
-    let _ = writeln!(
-        s,
-        "# force on the mantle (N) and moment about the pivot (N m), world frame, z up the crusher axis"
-    );
-    s.push_str(&LOAD_COLUMNS.join(","));
-    s.push('\n');
-    for i in 0..record.time_s.len() {
-        let f = record.force_n[i];
-        let m = record.moment_nm[i];
-        let _ = writeln!(
-            s,
-            "{},{},{},{},{},{},{}",
-            record.time_s[i], f[0], f[1], f[2], m[0], m[1], m[2]
-        );
-    }
-    s
+    record.to_csv_string(&[
+        &origin,
+        "force on the mantle (N) and moment about the pivot (N m), world frame, z up the crusher axis",
+    ])
 }
 
 #[cfg(test)]

@@ -2,10 +2,8 @@
 //! `krossa chain` and the benches: read → shaft stress → spectra → rainflow →
 //! EN 1993-1-9 damage, each stage with its files and plots.
 
-use crate::example::LOAD_COLUMNS;
 use crate::output::OutDir;
 use crate::plot::{self, HeatMap, LinePlot, Series};
-use crate::table::Table;
 use anyhow::{Context, Result, bail};
 use krossa_fatigue as fatigue;
 use krossa_loads as loads;
@@ -23,33 +21,47 @@ pub fn is_point_column(name: &str) -> bool {
     name.starts_with("normal_") && name.ends_with("deg_pa")
 }
 
-/// Reads a mantle-load CSV (`time_s,fx_n,fy_n,fz_n,mx_nm,my_nm,mz_nm`).
+/// Reads a mantle-load record ([`loads::record`]:
+/// `time_s,fx_n,fy_n,fz_n,mx_nm,my_nm,mz_nm`, `#` comments). Every error
+/// starts `FILE:LINE:` (1-based, comment and blank lines counted).
 pub fn read_loads(path: &Path) -> Result<loads::LoadSeries> {
-    let table = Table::read(path)?;
-    let (time, _) = table.uniform_time(LOAD_COLUMNS[0])?;
-    let col = |k: usize| table.column(LOAD_COLUMNS[k]);
-    let (fx, fy, fz, mx, my, mz) = (col(1)?, col(2)?, col(3)?, col(4)?, col(5)?, col(6)?);
-    let force = (0..table.rows()).map(|i| [fx[i], fy[i], fz[i]]).collect();
-    let moment = (0..table.rows()).map(|i| [mx[i], my[i], mz[i]]).collect();
-    loads::LoadSeries::new(time.to_vec(), force, moment).map_err(|e| {
-        let line = match &e {
-            loads::LoadsError::NonFinite { index, .. }
-            | loads::LoadsError::NonMonotonicTime { index, .. }
-            | loads::LoadsError::IrregularTime { index, .. } => table.line_of(*index),
-            _ => table.header_line,
-        };
-        anyhow::anyhow!("{}:{line}: not a valid load record: {e}", path.display())
+    let text = utf8(read_bytes(path)?).map_err(|NotUtf8 { line, at }| {
+        anyhow::anyhow!(
+            "{}:{line}: expected UTF-8 text, found an invalid byte at byte offset {at}",
+            path.display()
+        )
+    })?;
+    loads::LoadSeries::from_csv_str(&text).map_err(|e| match e {
+        loads::LoadsError::Csv { line, message } => {
+            anyhow::anyhow!("{}:{line}: {message}", path.display())
+        }
+        other => anyhow::anyhow!("{}: {other}", path.display()),
+    })
+}
+
+/// Where a file stops being UTF-8: the 1-based line and the byte offset of
+/// the first invalid byte.
+struct NotUtf8 {
+    line: usize,
+    at: usize,
+}
+
+fn read_bytes(path: &Path) -> Result<Vec<u8>> {
+    std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))
+}
+
+fn utf8(bytes: Vec<u8>) -> std::result::Result<String, NotUtf8> {
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let line = 1 + e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count();
+        NotUtf8 { line, at }
     })
 }
 
 /// Reads a text file (TOML input); bytes that are not UTF-8 are an error
 /// naming the file, the line and the byte offset.
 pub fn read_text(path: &Path) -> Result<String> {
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    String::from_utf8(bytes).map_err(|e| {
-        let at = e.utf8_error().valid_up_to();
-        let bytes = e.as_bytes();
-        let line = 1 + bytes[..at].iter().filter(|&&b| b == b'\n').count();
+    utf8(read_bytes(path)?).map_err(|NotUtf8 { line, at }| {
         anyhow::anyhow!(
             "{}: line {line}: expected UTF-8 text, found an invalid byte at byte offset {at}",
             path.display()

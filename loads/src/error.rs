@@ -62,6 +62,29 @@ pub enum LoadsError {
         /// The relative tolerance that was exceeded.
         relative_tolerance: f64,
     },
+    /// The time between two samples is too large to be an `f64` (times near
+    /// ±1.8e308 s), so no sample interval exists.
+    #[error(
+        "the time from {from_s} s to {to_s} s (sample {index}) is not a finite number of seconds"
+    )]
+    TimeOverflow {
+        /// Zero-based index of the later sample.
+        index: usize,
+        /// Time of the earlier sample (the one before, or the first).
+        from_s: f64,
+        /// Time of sample `index`.
+        to_s: f64,
+    },
+    /// A load record's text (see [`LoadSeries::from_csv_str`](crate::LoadSeries::from_csv_str))
+    /// is not valid at a line of it.
+    #[error("line {line}: {message}")]
+    Csv {
+        /// 1-based line of the text, comment and blank lines counted; the line
+        /// after the last for an early end of the text.
+        line: usize,
+        /// What is wrong, naming the column where one is at fault.
+        message: String,
+    },
     /// A shaft-model key has a value outside its valid range.
     #[error("shaft key `{key}` = {found}: expected {expected}")]
     InvalidShaft {

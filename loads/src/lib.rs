@@ -10,6 +10,13 @@
 //! ## Pipeline
 //!
 //! 1. [`LoadSeries`]: time, mantle force **F** and moment **M** about the pivot.
+//!    The load record is its text form, one CSV format for the crusher that
+//!    writes it and the shaft chain that reads it: `#` comment lines, the
+//!    header [`LOAD_COLUMNS`] (`time_s,fx_n,fy_n,fz_n,mx_nm,my_nm,mz_nm`,
+//!    any order, other columns ignored), uniformly sampled rows;
+//!    [`LoadSeries::from_csv_str`] reads it with errors naming the line and
+//!    column, [`LoadSeries::to_csv_string`] writes it so that it reads back
+//!    bit for bit (format and errors in the [`record`] module docs).
 //! 2. [`ShaftModel`]: the shaft as a beam on the crusher axis, radial support
 //!    at the spider bushing (top), radial support at the eccentric bushing and
 //!    the axial step bearing (bottom). [`reactions`] by statics, then the cut
@@ -48,6 +55,7 @@
 mod cwt;
 mod error;
 mod peak;
+pub mod record;
 mod series;
 pub mod shaft;
 mod welch;
@@ -55,6 +63,7 @@ mod welch;
 pub use cwt::{MorletParams, Scalogram, cwt_morlet, log_frequencies};
 pub use error::LoadsError;
 pub use peak::{Peak, peak_near};
+pub use record::LOAD_COLUMNS;
 pub use series::{LoadSeries, SAMPLE_INTERVAL_TOLERANCE};
 pub use shaft::{
     DEFAULT_POINTS, MAX_POINTS, Reactions, SectionForces, SectionResultant, ShaftModel,

@@ -118,8 +118,8 @@ impl LoadSeries {
     /// The constant sample interval (s): the mean interval
     /// `(t_last − t_first)/(n − 1)`, after checking that every interval is
     /// within [`SAMPLE_INTERVAL_TOLERANCE`] (relative) of the median
-    /// interval. The error names the sample that ends the first irregular
-    /// interval.
+    /// interval (and that no interval overflows to infinity). The error names
+    /// the sample that ends the first irregular interval.
     pub fn sample_interval_s(&self) -> Result<f64, LoadsError> {
         self.validate()?;
         uniform_interval_s(&self.time_s)
@@ -145,7 +145,8 @@ impl LoadSeries {
 }
 
 /// Checks that `time_s` (strictly increasing, ≥ 2 samples) is uniform and
-/// returns its mean interval.
+/// returns its mean interval, which is finite: an interval or a span too
+/// large for an `f64` is [`LoadsError::TimeOverflow`].
 pub(crate) fn uniform_interval_s(time_s: &[f64]) -> Result<f64, LoadsError> {
     let n = time_s.len();
     if n < 2 {
@@ -155,10 +156,28 @@ pub(crate) fn uniform_interval_s(time_s: &[f64]) -> Result<f64, LoadsError> {
             required: 2,
         });
     }
+    for (offset, pair) in time_s.windows(2).enumerate() {
+        if !(pair[1] - pair[0]).is_finite() {
+            return Err(LoadsError::TimeOverflow {
+                index: offset + 1,
+                from_s: pair[0],
+                to_s: pair[1],
+            });
+        }
+    }
+    if !(time_s[n - 1] - time_s[0]).is_finite() {
+        return Err(LoadsError::TimeOverflow {
+            index: n - 1,
+            from_s: time_s[0],
+            to_s: time_s[n - 1],
+        });
+    }
     // The reference is the median interval, so that one irregular step is
-    // blamed on the sample where it happens (a mean would be pulled by it).
+    // blamed on the sample where it happens (a mean would be pulled by it);
+    // the lower median, so that of two intervals the first is the reference
+    // and the later sample is blamed, as a reader of the file expects.
     let mut intervals: Vec<f64> = time_s.windows(2).map(|p| p[1] - p[0]).collect();
-    let middle = intervals.len() / 2;
+    let middle = (intervals.len() - 1) / 2;
     let median_s = *intervals.select_nth_unstable_by(middle, f64::total_cmp).1;
     for (offset, pair) in time_s.windows(2).enumerate() {
         let interval_s = pair[1] - pair[0];

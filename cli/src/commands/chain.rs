@@ -138,9 +138,9 @@ pub fn run(args: &ChainArgs) -> Result<()> {
         };
         for &case in cases {
             let spec = SyntheticSpec::new(case, args.seed);
-            let r = synthetic(&spec);
-            let csv = to_csv(&spec, &r);
-            let record = krossa_loads::LoadSeries::new(r.time_s, r.force_n, r.moment_nm)?;
+            let record = synthetic(&spec);
+            record.validate()?;
+            let csv = to_csv(&spec, &record);
             let label = format!("{} (synthetic)", case.name());
             let mut report = run_case(
                 &label,
