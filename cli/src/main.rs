@@ -27,6 +27,8 @@ enum Command {
     Mesh(commands::mesh::MeshArgs),
     /// Brazilian disc test: tensile strength, calibration to a target, time-step and mesh convergence.
     Brazilian(commands::brazilian::BrazilianArgs),
+    /// The cone crusher end to end: `info`, `run`, `demo` (feed -> DEM -> mantle loads -> shaft life).
+    Crusher(commands::crusher::CrusherArgs),
     /// Run a DEM scenario (TOML): frames, wall-force series, checkpoints.
     Run(commands::run::RunArgs),
     /// DEM throughput benchmark: element-steps/s for loose-element and rigid-hull beds.
@@ -44,6 +46,7 @@ fn main() -> std::process::ExitCode {
         Command::Mesh(a) => commands::mesh::run(a),
         Command::Brazilian(a) => commands::brazilian::run(a),
         Command::Run(a) => commands::run::run(a),
+        Command::Crusher(a) => commands::crusher::run(a),
         Command::Bench(a) => commands::bench::run(a),
     };
     match result {

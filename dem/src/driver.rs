@@ -7,8 +7,8 @@
 //!
 //! - the world is advanced to the next event (sample, frame, checkpoint or the end), one
 //!   [`Backend::advance`] per event, so a GPU backend reads back only there;
-//! - at a step where several events fall, they are handed over in the order sample,
-//!   frame, checkpoint: a checkpoint is always taken with the sample sums just closed;
+//! - at a step where several events fall, they are handed over in the order sample
+//!   (then [`RunSink::interact`], where a sink may change the world), frame, checkpoint: a checkpoint is always taken with the sample sums just closed;
 //! - frame `k` is the state at step `k · frame_every_steps`; frame 0 (the initial state)
 //!   is produced only by a run that starts at step 0, so a resumed run continues the
 //!   numbering of the run it resumes;
@@ -137,6 +137,21 @@ pub trait RunSink {
     /// Whatever the sink reports; it stops the run.
     fn sample(&mut self, world: &World, loads: &[WallLoad]) -> Result<(), Self::Error>;
 
+    /// Called right after each [`RunSink::sample`], with the world to change: where a
+    /// sink that drives the world (a crusher's feeder, trigger and discharge) adds,
+    /// breaks or removes bodies. It runs before the frame and the checkpoint of the same
+    /// step, so a checkpoint holds what it did. A sink that changes the world must store
+    /// its own state with each checkpoint for a resumed run to continue identically.
+    /// Adding bodies evaluates the forces once more at that instant
+    /// ([`World::add_bodies`]), which advances the tangential contact springs by one
+    /// extra increment (one step's worth) per call that changes the world.
+    ///
+    /// # Errors
+    /// Whatever the sink reports; it stops the run.
+    fn interact(&mut self, _world: &mut World) -> Result<(), Self::Error> {
+        Ok(())
+    }
+
     /// Frame `index` (the state at `world.time_s()`): `triangle_forces_n` are, per wall
     /// and triangle, the average force since the previous frame.
     ///
@@ -257,6 +272,7 @@ impl RunDriver {
                 && let Some(loads) = world.take_wall_samples()
             {
                 sink.sample(world, &loads)?;
+                sink.interact(world)?;
             }
             if let Some(index) = sch.frame_at(step) {
                 let forces = world.take_triangle_forces();

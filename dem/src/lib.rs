@@ -92,7 +92,7 @@ pub use integrate::{angular_velocity, free_rotation, kick, rotational_energy};
 pub use output::{VtuEncoding, WallSeries, bodies_vtu, pvd_collection, wall_vtu};
 pub use scenario::{
     FeedSpec, MAX_DRUM_SEGMENTS, MAX_SCENARIO_BODIES, MAX_SCENARIO_THREADS, OutputSpec, Scenario,
-    ShapeKind, WallSpec, build_world, feed_bodies, generated_rock_body, rock_body,
+    ShapeKind, WallSpec, build_world, feed_bodies, generated_rock_body, random_rotation, rock_body,
 };
 pub use wall::{Wall, WallMotion, WallPlacement, WallWear};
 pub use world::{Bodies, DemConfig, Events, PhaseTimes, RockRecord, WallLoad, World, WorldState};

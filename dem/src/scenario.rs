@@ -851,7 +851,8 @@ pub fn generated_rock_body(
     BodyInit::convex_polyhedron(v, &rock.faces, dilation_radius_m, density_kg_m3)
 }
 
-fn random_rotation(rng: &mut ChaCha8Rng) -> DQuat {
+/// A uniformly distributed random rotation (Shoemake's method) from `rng`.
+pub fn random_rotation(rng: &mut ChaCha8Rng) -> DQuat {
     // Uniform random rotation (Shoemake).
     let (u1, u2, u3): (f64, f64, f64) = (rng.random(), rng.random(), rng.random());
     let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());

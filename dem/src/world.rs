@@ -480,32 +480,42 @@ impl World {
         self.skin_m = self.config.skin_m.unwrap_or(r.max(0.01 * br));
     }
 
-    /// The stable time step dt_c = 0.17 √(m_min / k_max): m_min is the smallest of each
-    /// body's mass and rotational mass I_min / ρ² (ρ its bounding radius); k_max the Hertz
-    /// stiffness of a vertex contact (R* = largest dilation radius) at the overlap of an
-    /// undamped impact at the characteristic speed between the heaviest bodies (or the
-    /// heaviest body and a wall). `None` without bodies.
+    /// The stable time step dt_c = 0.17 √(m / k), smallest over the bodies: m is the body's
+    /// mass or its rotational mass I_min / ρ² (ρ its bounding radius), whichever is
+    /// smaller; k the Hertz stiffness of a vertex contact (R* = largest dilation radius)
+    /// at the overlap of an undamped impact at the characteristic speed, of the body
+    /// against the heaviest body (effective mass m m_max / (m + m_max)) or a wall (its own
+    /// mass), whichever is stiffer. Each body is paired with the stiffest contact it can
+    /// have (a light element's impact on a heavy rock is softer than the heavy rock's on
+    /// a wall), so a mixed world of rigid rocks and their small elements is not held to
+    /// the lightest mass against the heaviest impact; for equal bodies this is
+    /// 0.17 √(m_min / k(m_max / 2)). `None` without bodies.
     pub fn stable_time_step(&self) -> Option<f64> {
         let b = &self.state.bodies;
-        let mut m_min = f64::INFINITY;
         let mut m_max: f64 = 0.0;
         let mut r_max: f64 = 0.0;
         for i in 0..b.len() {
-            let rho = b.core_radius_m[i] + b.dilation_m[i];
-            let rot = b.inertia_kg_m2[i].min_element() / (rho * rho);
-            m_min = m_min.min(b.mass_kg[i]).min(rot);
             m_max = m_max.max(b.mass_kg[i]);
             r_max = r_max.max(b.dilation_m[i]);
         }
-        if !m_min.is_finite() {
+        if b.is_empty() {
             return None;
         }
         let v = self.config.characteristic_speed_m_s;
         let k = |law: &ContactLaw, m_eff: f64| {
             law.normal_stiffness(law.impact_overlap(m_eff, v, r_max), r_max)
         };
-        let k_max = k(&self.body_law, 0.5 * m_max).max(k(&self.wall_law, m_max));
-        let mut dt_c = 0.17 * (m_min / k_max).sqrt();
+        let mut dt_c = f64::INFINITY;
+        for i in 0..b.len() {
+            let m = b.mass_kg[i];
+            let rho = b.core_radius_m[i] + b.dilation_m[i];
+            let rot = b.inertia_kg_m2[i].min_element() / (rho * rho);
+            let k_i = k(&self.body_law, m * m_max / (m + m_max)).max(k(&self.wall_law, m));
+            dt_c = dt_c.min(0.17 * (m.min(rot) / k_i).sqrt());
+        }
+        if !dt_c.is_finite() {
+            return None;
+        }
         if let Some(bonds) = &self.state.bonds {
             // Each element against the sum of its bond springs (in parallel), with the
             // same translational / rotational mass as above.
@@ -1472,6 +1482,34 @@ impl World {
             record.rock_id = i as u32;
         }
         Ok(range)
+    }
+
+    /// Removes bodies from the run (e.g. fragments that left a crusher's discharge): each
+    /// is deactivated like a body that left the domain (it keeps its index, its last
+    /// position and no velocity) but is not counted in [`Events::left_domain`]. Returns
+    /// the number of bodies that were active. Remove a bonded fragment whole (all the
+    /// elements its unbroken bonds join): a bond to a removed element still pulls on an
+    /// active one.
+    pub fn remove_bodies(&mut self, bodies: &[usize]) -> usize {
+        let mut removed = 0;
+        let b = &mut self.state.bodies;
+        for &i in bodies {
+            if i < b.len() && b.active[i] {
+                b.active[i] = false;
+                b.velocity[i] = DVec3::ZERO;
+                b.angular_momentum_body[i] = DVec3::ZERO;
+                b.force[i] = DVec3::ZERO;
+                b.torque[i] = DVec3::ZERO;
+                if let Some(w) = self.omega.get_mut(i) {
+                    *w = DVec3::ZERO;
+                }
+                removed += 1;
+            }
+        }
+        if removed > 0 {
+            self.state.rebuild_pending = true;
+        }
+        removed
     }
 
     /// The face bonds (`None` before the first bonded rock).

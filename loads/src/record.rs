@@ -256,15 +256,28 @@ impl LoadSeries {
         s.push_str(&LOAD_COLUMNS.join(","));
         s.push('\n');
         for ((&t, f), m) in self.time_s.iter().zip(&self.force_n).zip(&self.moment_nm) {
-            push_number(&mut s, t);
-            for &v in f.iter().chain(m) {
-                s.push(',');
-                push_number(&mut s, v);
-            }
-            s.push('\n');
+            push_row(&mut s, t, f, m);
         }
         s
     }
+}
+
+fn push_row(s: &mut String, time_s: f64, force_n: &[f64; 3], moment_nm: &[f64; 3]) {
+    push_number(s, time_s);
+    for &v in force_n.iter().chain(moment_nm) {
+        s.push(',');
+        push_number(s, v);
+    }
+    s.push('\n');
+}
+
+/// One row of a load record (time, force, moment), newline-terminated, in the format of
+/// [`LoadSeries::to_csv_string`]: for a writer that appends samples as they are taken
+/// (a DEM run's `mantle_loads.csv`) after the header [`LOAD_COLUMNS`].
+pub fn csv_row(time_s: f64, force_n: [f64; 3], moment_nm: [f64; 3]) -> String {
+    let mut s = String::with_capacity(160);
+    push_row(&mut s, time_s, &force_n, &moment_nm);
+    s
 }
 
 #[cfg(test)]

@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod brazilian;
 pub mod chain;
+pub mod crusher;
 pub mod example;
 pub mod fatigue;
 pub mod mesh;

@@ -71,7 +71,7 @@ pub struct RunArgs {
 }
 
 /// The streaming writer of a run directory: the driver's sink.
-struct RunDir {
+pub(crate) struct RunDir {
     out: PathBuf,
     wall_names: Vec<String>,
     time_step_s: f64,
@@ -79,7 +79,7 @@ struct RunDir {
     /// Frames listed in the collections: (time, index).
     frames: Vec<(f64, u64)>,
     samples: fs::File,
-    progress: Progress,
+    pub(crate) progress: Progress,
     /// The step this invocation started at.
     first_step: u64,
     /// How the VTU frames are encoded.
@@ -87,7 +87,59 @@ struct RunDir {
 }
 
 impl RunDir {
-    fn path(&self, name: &str) -> PathBuf {
+    /// Opens the run directory `out` (created, stale temporaries removed) for `world`
+    /// along `schedule`: `wall_loads.csv` new or, on resume (`resume_time` set), cut
+    /// after the checkpoint's time; the collections rebuilt from the frames on disk.
+    pub(crate) fn open(
+        out: &Path,
+        world: &World,
+        schedule: &Schedule,
+        resume_time: Option<f64>,
+        ascii_vtu: bool,
+        label: &str,
+    ) -> Result<Self> {
+        fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+        remove_stale_temporaries(out)?;
+        let first_step = world.state().step;
+        let dt = world.config().time_step_s;
+        let frame_every_steps = schedule.frame_every_steps.unwrap_or(u64::MAX);
+        let series = WallSeries::new(world);
+        let samples = open_samples(&out.join(WALL_LOADS), &series.csv_header(), resume_time)?;
+        let mut sink = RunDir {
+            out: out.to_path_buf(),
+            wall_names: world.walls().iter().map(|w| w.name.clone()).collect(),
+            time_step_s: dt,
+            frame_every_steps,
+            frames: Vec::new(),
+            samples,
+            progress: Progress::new(
+                label,
+                schedule.end_step.saturating_sub(first_step),
+                world.bodies().len() as u64,
+            ),
+            first_step,
+            encoding: if ascii_vtu {
+                VtuEncoding::Ascii
+            } else {
+                VtuEncoding::default()
+            },
+        };
+        if resume_time.is_some()
+            && let Some(last) = schedule.last_frame_until(first_step)
+        {
+            // The frames of the run so far that are on disk, at their schedule times.
+            for k in 0..=last {
+                if sink.path(&format!("bodies_{k:05}.vtu")).exists() {
+                    let t = dt * (k * sink.frame_every_steps) as f64;
+                    sink.frames.push((t, k));
+                }
+            }
+            sink.write_collections()?;
+        }
+        Ok(sink)
+    }
+
+    pub(crate) fn path(&self, name: &str) -> PathBuf {
         self.out.join(name)
     }
 
@@ -155,7 +207,11 @@ impl RunSink for RunDir {
 /// Prepares `wall_loads.csv` for appending: a new file with the header, or, on resume,
 /// the existing file with its header checked and every row after `resume_time_s` (and a
 /// last row cut short by a kill) cut off.
-fn open_samples(path: &Path, header: &str, resume_time_s: Option<f64>) -> Result<fs::File> {
+pub(crate) fn open_samples(
+    path: &Path,
+    header: &str,
+    resume_time_s: Option<f64>,
+) -> Result<fs::File> {
     let keep = match (resume_time_s, path.exists()) {
         (Some(t_resume), true) => {
             let text = fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
@@ -226,7 +282,7 @@ fn rows_to_keep(path: &Path, text: &[u8], header: &str, t_resume: f64) -> Result
 
 /// Removes the temporary files a killed run may have left (`.NAME.tmp-PID`, see
 /// [`write_atomic`]).
-fn remove_stale_temporaries(out: &Path) -> Result<()> {
+pub(crate) fn remove_stale_temporaries(out: &Path) -> Result<()> {
     for entry in fs::read_dir(out).with_context(|| format!("cannot list {}", out.display()))? {
         let entry = entry.with_context(|| format!("cannot list {}", out.display()))?;
         let name = entry.file_name().to_string_lossy().to_string();
@@ -242,7 +298,7 @@ fn remove_stale_temporaries(out: &Path) -> Result<()> {
     Ok(())
 }
 
-fn read_checkpoint(path: &Path) -> Result<Vec<u8>> {
+pub(crate) fn read_checkpoint(path: &Path) -> Result<Vec<u8>> {
     fs::read(path).with_context(|| {
         let prev = path.with_file_name(CHECKPOINT_PREV);
         if !path.exists() && prev.exists() {
@@ -293,46 +349,10 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let threads = args.threads.unwrap_or(scenario.threads);
     let mut cpu = CpuBackend::new(threads)?;
     let out = &args.out;
-    fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    remove_stale_temporaries(out)?;
     interrupt::install()?;
 
-    let first_step = world.state().step;
     let dt = world.config().time_step_s;
-    let frame_every_steps = schedule.frame_every_steps.unwrap_or(u64::MAX);
-    let series = WallSeries::new(&world);
-    let samples = open_samples(&out.join(WALL_LOADS), &series.csv_header(), resume_time)?;
-    let mut sink = RunDir {
-        out: out.clone(),
-        wall_names: world.walls().iter().map(|w| w.name.clone()).collect(),
-        time_step_s: dt,
-        frame_every_steps,
-        frames: Vec::new(),
-        samples,
-        progress: Progress::new(
-            "run",
-            schedule.end_step.saturating_sub(first_step),
-            world.bodies().len() as u64,
-        ),
-        first_step,
-        encoding: if args.ascii_vtu {
-            VtuEncoding::Ascii
-        } else {
-            VtuEncoding::default()
-        },
-    };
-    if resume_time.is_some()
-        && let Some(last) = schedule.last_frame_until(first_step)
-    {
-        // The frames of the run so far that are on disk, at their schedule times.
-        for k in 0..=last {
-            if sink.path(&format!("bodies_{k:05}.vtu")).exists() {
-                let t = dt * (k * sink.frame_every_steps) as f64;
-                sink.frames.push((t, k));
-            }
-        }
-        sink.write_collections()?;
-    }
+    let mut sink = RunDir::open(out, &world, &schedule, resume_time, args.ascii_vtu, "run")?;
 
     let started = std::time::Instant::now();
     let report = RunDriver::new(schedule).run(&mut cpu, &mut world, &mut sink)?;

@@ -1,0 +1,607 @@
+//! `krossa crusher info|run|demo`: the cone crusher end to end, from falling rocks to
+//! the main shaft's life.
+//!
+//! `run` writes, into a live run directory (like `krossa run`: whole files atomically,
+//! records append-only and flushed per sample, checkpoints rotated):
+//! - `mantle_loads.csv`: the mantle's force and moment about the pivot, interval means at
+//!   f_s, in `loads`' record format (`krossa shaft --loads` reads it unchanged);
+//! - `chamber.csv`: power, throughput, hold-up, fed and discharged mass, bodies,
+//!   elements, rigid rocks and broken springs at f_s;
+//! - `wall_loads.csv`, VTU frames (`bodies_NNNNN.vtu` with `rock_id`, `fragment_id`,
+//!   velocity; `mantle_`/`concave_`/`spider_NNNNN.vtu` with wear) and `.pvd` collections;
+//! - `checkpoint.msgpack` (+ `.prev`): world and crusher state;
+//! - at the end: `product_psd.csv`, `product.csv`, `wear_profile.csv`, `summary.json`,
+//!   and the chain on the mantle record (shaft stress, spectra, scalogram, rainflow,
+//!   EN 1993-1-9 detail 160, one year) in `DIR/shaft/`.
+
+use anyhow::{Context, Result, bail};
+use glam::DVec3;
+use krossa_crusher::{ChamberSample, Crusher, CrusherScenario};
+use krossa_dem::{CpuBackend, RunDriver, RunOutcome, RunSink, Schedule, WallLoad, World};
+use serde::Serialize;
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use crate::commands::chain::run_case;
+use crate::commands::run::{CHECKPOINT, CHECKPOINT_PREV, RunDir, open_samples, read_checkpoint};
+use crate::interrupt::{self, Interrupted};
+use crate::output::{write_atomic, write_rotated};
+use crate::pipeline;
+
+/// The built-in demo scenarios (embedded).
+pub const DEMO_HALF: &str = include_str!("../../../crusher/scenarios/demo-half-feed.toml");
+/// The even-feed demo.
+pub const DEMO_FULL: &str = include_str!("../../../crusher/scenarios/demo-full-feed.toml");
+
+/// File of the mantle-load record.
+pub const MANTLE_LOADS: &str = "mantle_loads.csv";
+/// File of the chamber record.
+pub const CHAMBER: &str = "chamber.csv";
+
+/// `krossa crusher` subcommands.
+#[derive(Debug, Clone, clap::Subcommand)]
+pub enum CrusherCommand {
+    /// Print the resolved set-up (CSS, OSS, throw, speed, time step, feed...) as JSON.
+    Info {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+    },
+    /// Run a crusher scenario, then the shaft and fatigue chain on its mantle record.
+    Run(CrusherRunArgs),
+    /// Run both built-in demos (one-sided 16 kg/s, even 32 kg/s, scaled to run on a
+    /// laptop) and compare them.
+    Demo {
+        /// Output directory (`half-feed/`, `full-feed/`, `compare.md`).
+        #[arg(long, default_value = "out/crusher-demo")]
+        out: PathBuf,
+        /// Worker threads (0 = all cores).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+    },
+}
+
+/// Arguments of `krossa crusher run`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct CrusherRunArgs {
+    /// Scenario file (TOML).
+    pub scenario: PathBuf,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Worker threads (overrides the scenario; 0 = all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Continue from DIR/checkpoint.msgpack of a run of the same scenario.
+    #[arg(long)]
+    pub resume: Option<PathBuf>,
+    /// Write the VTU frames as ASCII text.
+    #[arg(long)]
+    pub ascii_vtu: bool,
+}
+
+/// Arguments of `krossa crusher`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct CrusherArgs {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: CrusherCommand,
+}
+
+fn load(path: &Path) -> Result<(CrusherScenario, Crusher)> {
+    let text = pipeline::read_text(path)?;
+    load_text(&text, path)
+}
+
+fn load_text(text: &str, path: &Path) -> Result<(CrusherScenario, Crusher)> {
+    let scenario =
+        CrusherScenario::from_toml(text).with_context(|| format!("{}", path.display()))?;
+    let base = path.parent().unwrap_or(Path::new("."));
+    let resolved = scenario
+        .resolve(base)
+        .with_context(|| format!("{}", path.display()))?;
+    let crusher = Crusher::new(resolved).with_context(|| format!("{}", path.display()))?;
+    Ok((scenario, crusher))
+}
+
+/// The driver's sink: the run directory plus the crusher's records.
+struct CrusherSink {
+    dir: RunDir,
+    crusher: Crusher,
+    mantle: fs::File,
+    chamber: fs::File,
+    out: PathBuf,
+    error: Option<anyhow::Error>,
+}
+
+fn append(file: &mut fs::File, path: &Path, row: &str) -> Result<()> {
+    file.write_all(row.as_bytes())
+        .and_then(|()| file.flush())
+        .with_context(|| format!("cannot append to {}", path.display()))
+}
+
+/// One row of the mantle record (`loads`' format: time, F, M about the pivot).
+fn mantle_row(t: f64, l: &WallLoad) -> String {
+    krossa_loads::record::csv_row(t, l.force_n.to_array(), l.moment_nm.to_array())
+}
+
+impl RunSink for CrusherSink {
+    type Error = anyhow::Error;
+
+    fn sample(&mut self, world: &World, loads: &[WallLoad]) -> Result<()> {
+        self.dir.sample(world, loads)?;
+        let t = world.time_s();
+        let mantle = loads
+            .get(krossa_crusher::MANTLE)
+            .copied()
+            .unwrap_or_default();
+        append(
+            &mut self.mantle,
+            &self.out.join(MANTLE_LOADS),
+            &mantle_row(t, &mantle),
+        )?;
+        let row = self.crusher.sample(world, loads).csv_row();
+        append(&mut self.chamber, &self.out.join(CHAMBER), &row)
+    }
+
+    fn interact(&mut self, world: &mut World) -> Result<()> {
+        self.crusher.interact(world).map_err(anyhow::Error::from)
+    }
+
+    fn frame(&mut self, world: &World, index: u64, f: &[Vec<DVec3>]) -> Result<()> {
+        self.dir.frame(world, index, f)
+    }
+
+    fn checkpoint(&mut self, _world: &World, bytes: &[u8]) -> Result<()> {
+        let all = self.crusher.checkpoint_bytes(bytes)?;
+        write_rotated(
+            &self.out.join(CHECKPOINT),
+            &self.out.join(CHECKPOINT_PREV),
+            &all,
+        )
+    }
+
+    fn progress(&mut self, done: u64, total: u64) {
+        self.dir.progress(done, total);
+    }
+
+    fn stop_requested(&mut self) -> bool {
+        self.error.is_some() || interrupt::requested()
+    }
+}
+
+/// What `summary.json` holds.
+#[derive(Debug, Clone, Serialize)]
+pub struct CrusherSummary {
+    /// Scenario file.
+    pub scenario: String,
+    /// Simulated time (s).
+    pub time_s: f64,
+    /// Steps.
+    pub steps: u64,
+    /// Mass fed (kg).
+    pub fed_mass_kg: f64,
+    /// Mass discharged (kg).
+    pub discharged_mass_kg: f64,
+    /// Mass in the machine at the end (kg).
+    pub holdup_mass_kg: f64,
+    /// (fed − held up − discharged) / fed.
+    pub mass_balance_error: f64,
+    /// Rocks fed.
+    pub rocks_fed: u64,
+    /// Rocks turned into bonded elements.
+    pub rocks_broken: u64,
+    /// Placements put off because the feed zone was full.
+    pub feed_deferred: u64,
+    /// Bodies that left the domain (lost).
+    pub bodies_lost: u64,
+    /// Pieces discharged.
+    pub pieces_discharged: usize,
+    /// Mean mantle power into the rock (W).
+    pub mean_power_w: f64,
+    /// Energy put in over the mass fed (kWh/t).
+    pub specific_energy_kwh_t: f64,
+    /// Mean discharge rate over the run (kg/s).
+    pub throughput_kg_s: f64,
+    /// Product size at 80 % passing (m; none without product).
+    pub p80_m: Option<f64>,
+    /// CSS from the posed liners (m).
+    pub css_m: f64,
+    /// OSS (m).
+    pub oss_m: f64,
+    /// Eccentric frequency (Hz).
+    pub eccentric_hz: f64,
+    /// PSD of the horizontal mantle-force magnitude: strongest peak within ±0.5 Hz of the
+    /// eccentric frequency over the median PSD in 1–20 Hz.
+    pub force_psd_peak_ratio: Option<f64>,
+    /// The same for the shaft's stress magnitude.
+    pub stress_psd_peak_ratio: Option<f64>,
+    /// Miner damage of one year (EN 1993-1-9 detail 160, stress magnitude).
+    pub damage_one_year: Option<f64>,
+    /// Life (years) at that damage.
+    pub life_years: Option<f64>,
+    /// Damage of one year per tonne processed in that year.
+    pub damage_per_tonne: Option<f64>,
+    /// Core interpenetrations counted by the engine.
+    pub core_penetrations: u64,
+    /// Stable step estimate at the end (s).
+    pub stable_time_step_s: Option<f64>,
+    /// Wall-clock seconds of this invocation.
+    pub wall_seconds: f64,
+}
+
+/// The strongest PSD peak within ±0.5 Hz of `f_hz` over the median PSD in 1–20 Hz.
+pub fn peak_ratio(signal: &[f64], fs_hz: f64, f_hz: f64) -> Option<f64> {
+    let n = signal.len();
+    let mut nperseg = 2048usize;
+    while nperseg > n / 2 && nperseg > 64 {
+        nperseg /= 2;
+    }
+    if n < 2 * nperseg {
+        return None;
+    }
+    let params = krossa_loads::WelchParams {
+        nperseg,
+        ..Default::default()
+    };
+    let psd = krossa_loads::welch(signal, fs_hz, &params).ok()?;
+    let peak = krossa_loads::peak_near(&psd.frequency_hz, &psd.value, f_hz, 0.5)?;
+    let mut band: Vec<f64> = psd
+        .frequency_hz
+        .iter()
+        .zip(&psd.value)
+        .filter(|(f, _)| (1.0..=20.0).contains(*f))
+        .map(|(_, v)| *v)
+        .collect();
+    if band.is_empty() {
+        return None;
+    }
+    band.sort_by(f64::total_cmp);
+    let median = band[band.len() / 2];
+    Some(peak.value / median).filter(|v| v.is_finite())
+}
+
+/// Size at 80 % passing by linear interpolation of a cumulative distribution.
+fn p80(psd: &[krossa_fracture::PsdPoint]) -> Option<f64> {
+    let mut prev = (0.0, 0.0);
+    for p in psd {
+        if p.passing_mass_fraction >= 0.8 {
+            let (s0, f0) = prev;
+            let t = if p.passing_mass_fraction > f0 {
+                (0.8 - f0) / (p.passing_mass_fraction - f0)
+            } else {
+                1.0
+            };
+            return Some(s0 + t * (p.size_m - s0));
+        }
+        prev = (p.size_m, p.passing_mass_fraction);
+    }
+    None
+}
+
+/// Runs a crusher scenario into `out`; returns its summary.
+pub fn run_scenario(
+    text: &str,
+    scenario_path: &Path,
+    out: &Path,
+    threads: Option<usize>,
+    resume: Option<&Path>,
+    ascii_vtu: bool,
+) -> Result<CrusherSummary> {
+    let (scenario, mut crusher) = load_text(text, scenario_path)?;
+    let info = crusher.info().clone();
+    let schedule = Schedule::new(
+        scenario.dem.time_step_s,
+        1.0 / scenario.output.sample_rate_hz,
+        scenario.output.vtk_interval_s,
+        scenario.output.checkpoint_interval_s,
+        scenario.duration_s,
+    )
+    .with_context(|| format!("{}", scenario_path.display()))?;
+    let mut world = crusher
+        .build_world()
+        .with_context(|| format!("{}", scenario_path.display()))?;
+    let resume_time = match resume {
+        Some(path) => {
+            let bytes = read_checkpoint(path)?;
+            crusher
+                .restore_checkpoint(&mut world, &bytes)
+                .with_context(|| {
+                    format!(
+                        "{}: cannot resume {} from it",
+                        path.display(),
+                        scenario_path.display()
+                    )
+                })?;
+            eprintln!(
+                "resuming from {} at t = {} s",
+                path.display(),
+                world.time_s()
+            );
+            Some(world.time_s())
+        }
+        None => None,
+    };
+    let mut cpu = CpuBackend::new(threads.unwrap_or(scenario.threads))?;
+    interrupt::install()?;
+    let mut dir = RunDir::open(out, &world, &schedule, resume_time, ascii_vtu, "crusher")?;
+    let expected = (info.rocks_expected * info.elements_per_rock_achieved * 0.3).max(1.0) as u64;
+    dir.progress = crate::progress::Progress::new(
+        "crusher",
+        schedule.end_step.saturating_sub(world.state().step),
+        expected,
+    );
+    let mantle_header = format!("{}\n", krossa_loads::LOAD_COLUMNS.join(","));
+    let mantle = open_samples(&out.join(MANTLE_LOADS), &mantle_header, resume_time)?;
+    let chamber_header = format!("{}\n", ChamberSample::HEADER);
+    let chamber = open_samples(&out.join(CHAMBER), &chamber_header, resume_time)?;
+    let mut sink = CrusherSink {
+        dir,
+        crusher,
+        mantle,
+        chamber,
+        out: out.to_path_buf(),
+        error: None,
+    };
+    let started = std::time::Instant::now();
+    let report = RunDriver::new(schedule).run(&mut cpu, &mut world, &mut sink)?;
+    let seconds = started.elapsed().as_secs_f64();
+    sink.dir.progress.finish();
+    if report.outcome == RunOutcome::Stopped {
+        return Err(Interrupted(format!(
+            "interrupted at t = {} s; resume with: krossa crusher run {} --out {} --resume {}",
+            report.time_s,
+            scenario_path.display(),
+            out.display(),
+            out.join(CHECKPOINT).display()
+        ))
+        .into());
+    }
+    let crusher = sink.crusher;
+    drop(sink.mantle);
+    drop(sink.chamber);
+    finish(&scenario, scenario_path, &crusher, &world, out, seconds)
+}
+
+fn finish(
+    scenario: &CrusherScenario,
+    scenario_path: &Path,
+    crusher: &Crusher,
+    world: &World,
+    out: &Path,
+    seconds: f64,
+) -> Result<CrusherSummary> {
+    let info = crusher.info();
+    let st = &crusher.state;
+    // Product.
+    let psd = crusher.product_psd();
+    let mut text = String::from(
+        "# product size distribution: sieve size (second-largest box side) and passing mass fraction\nsize_m,passing_mass_fraction\n",
+    );
+    for p in &psd {
+        text.push_str(&format!("{},{}\n", p.size_m, p.passing_mass_fraction));
+    }
+    write_atomic(&out.join("product_psd.csv"), text.as_bytes())?;
+    let mut text = String::from("time_s,mass_kg,sieve_size_m,elements\n");
+    for p in &st.product {
+        text.push_str(&format!(
+            "{},{},{},{}\n",
+            p.time_s, p.mass_kg, p.sieve_size_m, p.elements
+        ));
+    }
+    write_atomic(&out.join("product.csv"), text.as_bytes())?;
+    let mut text = String::from(
+        "# liner wear along the height (liners at rest): Archard work per area, mean depth, peak interval-mean pressure\nliner,z_low_m,z_high_m,area_m2,work_per_area_j_m2,depth_m,peak_pressure_pa\n",
+    );
+    for b in crusher.wear_profile(world, 20) {
+        let name = if b.wall == krossa_crusher::MANTLE {
+            "mantle"
+        } else {
+            "concave"
+        };
+        text.push_str(&format!(
+            "{name},{},{},{},{},{},{}\n",
+            b.z_low_m, b.z_high_m, b.area_m2, b.work_per_area_j_m2, b.depth_m, b.peak_pressure_pa
+        ));
+    }
+    write_atomic(&out.join("wear_profile.csv"), text.as_bytes())?;
+    // The chain on the mantle record.
+    let record = pipeline::read_loads(&out.join(MANTLE_LOADS))?;
+    let fs_hz = scenario.output.sample_rate_hz;
+    let horizontal: Vec<f64> = record.force_n.iter().map(|f| f[0].hypot(f[1])).collect();
+    let force_ratio = peak_ratio(&horizontal, fs_hz, info.eccentric_frequency_hz);
+    let shaft = krossa_loads::ShaftModel::default_hydrocone();
+    let mut spectral = pipeline::SpectralOptions {
+        mark_hz: info.eccentric_frequency_hz,
+        ..Default::default()
+    };
+    let n = record.len();
+    while spectral.welch.nperseg > n / 2 && spectral.welch.nperseg > 64 {
+        spectral.welch.nperseg /= 2;
+    }
+    let stress = krossa_loads::shaft_stress(&shaft, &record)?;
+    let stress_ratio = peak_ratio(&stress.max_normal_pa, fs_hz, info.eccentric_frequency_hz);
+    let fatigue_opts = pipeline::FatigueOptions {
+        curve: krossa_fatigue::Ec3Curve::new(krossa_fatigue::DetailCategory::parse("160")?),
+        residue: krossa_fatigue::Residue::Half,
+        operating_seconds: 365.25 * 86400.0,
+        bin_width_pa: None,
+    };
+    let case = run_case(
+        &scenario_path
+            .file_stem()
+            .map_or("crusher".into(), |s| s.to_string_lossy().into_owned()),
+        &record,
+        None,
+        &shaft,
+        &spectral,
+        &fatigue_opts,
+        &out.join("shaft"),
+    );
+    let (damage, life) = match &case {
+        Ok(c) => (Some(c.magnitude.damage_operating), c.magnitude.life_years),
+        Err(e) => {
+            eprintln!("note: the shaft chain did not run: {e:#}");
+            (None, None)
+        }
+    };
+    let holdup = Crusher::holdup_kg(world);
+    let year_s = 365.25 * 86400.0;
+    let tonnes_per_year = st.fed_mass_kg / world.time_s().max(1e-12) * year_s / 1000.0;
+    let summary = CrusherSummary {
+        scenario: scenario_path.display().to_string(),
+        time_s: world.time_s(),
+        steps: world.state().step,
+        fed_mass_kg: st.fed_mass_kg,
+        discharged_mass_kg: st.discharged_mass_kg,
+        holdup_mass_kg: holdup,
+        mass_balance_error: if st.fed_mass_kg > 0.0 {
+            (st.fed_mass_kg - holdup - st.discharged_mass_kg) / st.fed_mass_kg
+        } else {
+            0.0
+        },
+        rocks_fed: st.next_rock,
+        rocks_broken: st.rocks_broken,
+        feed_deferred: st.deferred,
+        bodies_lost: world.state().events.left_domain,
+        pieces_discharged: st.product.len(),
+        mean_power_w: st.energy_j / world.time_s().max(1e-12),
+        specific_energy_kwh_t: if st.fed_mass_kg > 0.0 {
+            st.energy_j / 3.6e6 / (st.fed_mass_kg / 1000.0)
+        } else {
+            0.0
+        },
+        throughput_kg_s: st.discharged_mass_kg / world.time_s().max(1e-12),
+        p80_m: p80(&psd),
+        css_m: info.css_m,
+        oss_m: info.oss_m,
+        eccentric_hz: info.eccentric_frequency_hz,
+        force_psd_peak_ratio: force_ratio,
+        stress_psd_peak_ratio: stress_ratio,
+        damage_one_year: damage,
+        life_years: life,
+        damage_per_tonne: damage.map(|d| d / tonnes_per_year.max(1e-12)),
+        core_penetrations: world.state().events.core_penetrations,
+        stable_time_step_s: world.stable_time_step(),
+        wall_seconds: seconds,
+    };
+    let mut text = serde_json::to_string_pretty(&summary)?;
+    text.push('\n');
+    write_atomic(&out.join("summary.json"), text.as_bytes())?;
+    Ok(summary)
+}
+
+fn print_summary(name: &str, s: &CrusherSummary) {
+    println!(
+        "== {name}: fed {:.1} kg ({} rocks), discharged {:.1} kg, held up {:.1} kg, lost {} bodies",
+        s.fed_mass_kg, s.rocks_fed, s.discharged_mass_kg, s.holdup_mass_kg, s.bodies_lost
+    );
+    println!(
+        "   power {:.1} kW, specific energy {:.3} kWh/t, P80 {}",
+        s.mean_power_w * 1e-3,
+        s.specific_energy_kwh_t,
+        s.p80_m.map_or("-".into(), |p| format!("{:.1} mm", p * 1e3))
+    );
+    let r = |v: Option<f64>| v.map_or("-".into(), |v| format!("{v:.1}"));
+    println!(
+        "   PSD peak at {:.2} Hz / median 1-20 Hz: horizontal force {}, shaft stress {}",
+        s.eccentric_hz,
+        r(s.force_psd_peak_ratio),
+        r(s.stress_psd_peak_ratio)
+    );
+    println!(
+        "   one year (detail 160): D = {}, life {} years",
+        s.damage_one_year.map_or("-".into(), |d| format!("{d:.3e}")),
+        s.life_years.map_or("-".into(), |l| format!("{l:.3e}"))
+    );
+}
+
+/// Runs `krossa crusher`.
+pub fn run(args: &CrusherArgs) -> Result<()> {
+    match &args.command {
+        CrusherCommand::Info { scenario } => {
+            let (_, crusher) = load(scenario)?;
+            println!("{}", serde_json::to_string_pretty(crusher.info())?);
+            Ok(())
+        }
+        CrusherCommand::Run(a) => {
+            let text = pipeline::read_text(&a.scenario)?;
+            let s = run_scenario(
+                &text,
+                &a.scenario,
+                &a.out,
+                a.threads,
+                a.resume.as_deref(),
+                a.ascii_vtu,
+            )?;
+            print_summary(&a.scenario.display().to_string(), &s);
+            println!("{}", a.out.display());
+            Ok(())
+        }
+        CrusherCommand::Demo { out, threads } => {
+            let mut all = Vec::new();
+            for (name, text) in [("half-feed", DEMO_HALF), ("full-feed", DEMO_FULL)] {
+                let path = PathBuf::from(format!("demo-{name}.toml"));
+                let dir = out.join(name);
+                let s = run_scenario(text, &path, &dir, Some(*threads), None, false)?;
+                print_summary(name, &s);
+                all.push((name, s));
+            }
+            compare(&all, out)?;
+            Ok(())
+        }
+    }
+}
+
+/// Writes the side-by-side table (Markdown and JSON).
+fn compare(cases: &[(&str, CrusherSummary)], out: &Path) -> Result<()> {
+    if cases.len() != 2 {
+        bail!("compare needs two cases");
+    }
+    let row = |label: &str, f: &dyn Fn(&CrusherSummary) -> String| {
+        format!("| {label} | {} | {} |\n", f(&cases[0].1), f(&cases[1].1))
+    };
+    let opt = |v: Option<f64>, fmt: &dyn Fn(f64) -> String| v.map_or("-".to_string(), fmt);
+    let mut md = format!("| | {} | {} |\n|---|---|---|\n", cases[0].0, cases[1].0);
+    md += &row("fed (kg)", &|s| format!("{:.1}", s.fed_mass_kg));
+    md += &row("throughput (kg/s)", &|s| {
+        format!("{:.2}", s.throughput_kg_s)
+    });
+    md += &row("mean power (kW)", &|s| {
+        format!("{:.2}", s.mean_power_w * 1e-3)
+    });
+    md += &row("specific energy (kWh/t)", &|s| {
+        format!("{:.3}", s.specific_energy_kwh_t)
+    });
+    md += &row("P80 (mm)", &|s| {
+        opt(s.p80_m, &|p| format!("{:.1}", p * 1e3))
+    });
+    md += &row("force PSD peak ratio at n_ecc", &|s| {
+        opt(s.force_psd_peak_ratio, &|v| format!("{v:.1}"))
+    });
+    md += &row("stress PSD peak ratio at n_ecc", &|s| {
+        opt(s.stress_psd_peak_ratio, &|v| format!("{v:.1}"))
+    });
+    md += &row("D, one year", &|s| {
+        opt(s.damage_one_year, &|v| format!("{v:.3e}"))
+    });
+    md += &row("life (years)", &|s| {
+        opt(s.life_years, &|v| format!("{v:.3e}"))
+    });
+    md += &row("D per tonne", &|s| {
+        opt(s.damage_per_tonne, &|v| format!("{v:.3e}"))
+    });
+    md += &row("bodies lost", &|s| s.bodies_lost.to_string());
+    fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    write_atomic(&out.join("compare.md"), md.as_bytes())?;
+    let json = serde_json::to_string_pretty(
+        &cases
+            .iter()
+            .map(|(n, s)| serde_json::json!({ "case": n, "summary": s }))
+            .collect::<Vec<_>>(),
+    )?;
+    write_atomic(&out.join("compare.json"), format!("{json}\n").as_bytes())?;
+    print!("{md}");
+    println!("wrote {}", out.join("compare.md").display());
+    Ok(())
+}
