@@ -14,6 +14,8 @@
 //! A study that runs several worlds makes one `Progress` per run (its label says which).
 
 use std::io::IsTerminal;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressState, ProgressStyle};
@@ -26,6 +28,13 @@ pub struct Progress {
     started: Instant,
     bar: Option<ProgressBar>,
     next_tenth: u64,
+    /// Bodies now, when the world grows or shrinks during the run ([`Progress::set_bodies`]).
+    bodies: Option<u64>,
+    /// Element-steps done so far, counted with the body count of each interval.
+    element_steps: f64,
+    last_steps: u64,
+    /// The measured rate (f64 bits) the bar shows when the body count varies.
+    shown_rate: Arc<AtomicU64>,
 }
 
 fn rate_text(element_steps_per_s: f64) -> String {
@@ -53,6 +62,8 @@ impl Progress {
     /// element-steps/s), labelled `label`; a bar when stderr is a terminal, plain lines
     /// otherwise.
     pub fn new(label: &str, total_steps: u64, elements: u64) -> Self {
+        let shown_rate = Arc::new(AtomicU64::new(f64::NAN.to_bits()));
+        let shown = Arc::clone(&shown_rate);
         let bar = std::io::stderr().is_terminal().then(|| {
             let bar = ProgressBar::with_draw_target(
                 Some(total_steps.max(1)),
@@ -66,7 +77,13 @@ impl Progress {
                 .with_key(
                     "rate",
                     move |state: &ProgressState, w: &mut dyn std::fmt::Write| {
-                        let _ = w.write_str(&rate_text(state.per_sec() * elements as f64));
+                        let measured = f64::from_bits(shown.load(Ordering::Relaxed));
+                        let rate = if measured.is_nan() {
+                            state.per_sec() * elements as f64
+                        } else {
+                            measured
+                        };
+                        let _ = w.write_str(&rate_text(rate));
                     },
                 )
                 .progress_chars("=> ");
@@ -80,11 +97,30 @@ impl Progress {
             started: Instant::now(),
             bar,
             next_tenth: 1,
+            bodies: None,
+            element_steps: 0.0,
+            last_steps: 0,
+            shown_rate,
         }
+    }
+
+    /// The world now has `bodies` bodies (a crusher's world grows with the feed and
+    /// shrinks with the discharge): from here on the rate counts the steps done since the
+    /// last update with this count, instead of the count given to [`Progress::new`].
+    pub fn set_bodies(&mut self, bodies: u64) {
+        self.bodies = Some(bodies);
     }
 
     /// `done_steps` of the total are done; `message` says where (e.g. `t = 0.12 s`).
     pub fn update(&mut self, done_steps: u64, message: &str) {
+        let n = self.bodies.unwrap_or(self.elements);
+        self.element_steps += done_steps.saturating_sub(self.last_steps) as f64 * n as f64;
+        self.last_steps = done_steps;
+        let elapsed = self.started.elapsed().as_secs_f64();
+        if self.bodies.is_some() {
+            let rate = self.element_steps / elapsed.max(1e-9);
+            self.shown_rate.store(rate.to_bits(), Ordering::Relaxed);
+        }
         if let Some(bar) = &self.bar {
             bar.set_position(done_steps);
             bar.set_message(message.to_string());
@@ -96,14 +132,13 @@ impl Progress {
             return;
         }
         self.next_tenth = tenth + 1;
-        let elapsed = self.started.elapsed().as_secs_f64();
         let rate = done_steps as f64 / elapsed.max(1e-9);
         let left = (self.total.saturating_sub(done_steps)) as f64 / rate;
         eprintln!(
             "{}: {:>3}% {message}, {} element-steps/s, ETA {}",
             self.label,
             10 * tenth,
-            rate_text(rate * self.elements as f64),
+            rate_text(self.element_steps / elapsed.max(1e-9)),
             eta_text(left)
         );
     }

@@ -640,6 +640,22 @@ mod tests {
         );
     }
 
+    /// A Symons head pivots below: the same settings are reached, and the lower edge
+    /// moves with the tilt (towards +x), so the close side is at azimuth 0.
+    #[test]
+    fn symons_pivot_below() {
+        let mut l = coarse();
+        l.pivot_z_m = -0.4;
+        let (_, tilt, s) = l.solve(0.048, 0.028).unwrap();
+        assert!(
+            (s.css_m - 0.048).abs() < 5e-4 && (s.oss_m - s.css_m - 0.028).abs() < 5e-4,
+            "{s:?}"
+        );
+        // A lever of 1.0 m instead of 1.5 m: a larger tilt than the Hydrocone's.
+        assert!(tilt > 0.01, "{tilt}");
+        assert!(s.css_azimuth_rad.abs() < 0.02, "{s:?}");
+    }
+
     #[test]
     fn crossing_liners_are_an_error() {
         let l = coarse();

@@ -481,15 +481,20 @@ impl World {
     }
 
     /// The stable time step dt_c = 0.17 √(m / k), smallest over the bodies: m is the body's
-    /// mass or its rotational mass I_min / ρ² (ρ its bounding radius), whichever is
-    /// smaller; k the Hertz stiffness of a vertex contact (R* = largest dilation radius)
+    /// mass or its smallest rotational mass I_a / d_a² (I_a a principal moment, d_a the
+    /// largest distance of a core vertex from that axis plus the dilation: the longest arm
+    /// a contact force has about it), whichever is smaller; k the Hertz stiffness of a vertex contact (R* = largest dilation radius)
     /// at the overlap of an undamped impact at the characteristic speed, of the body
     /// against the heaviest body (effective mass m m_max / (m + m_max)) or a wall (its own
     /// mass), whichever is stiffer. Each body is paired with the stiffest contact it can
     /// have (a light element's impact on a heavy rock is softer than the heavy rock's on
     /// a wall), so a mixed world of rigid rocks and their small elements is not held to
     /// the lightest mass against the heaviest impact; for equal bodies this is
-    /// 0.17 √(m_min / k(m_max / 2)). `None` without bodies.
+    /// 0.17 √(m_min / k(m_max / 2)). A bonded element is also held to its springs:
+    /// 0.17 / √(k/m + max_a k_a / I_a), k their translational stiffness and k_a their
+    /// rotational stiffness about principal axis a
+    /// ([`krossa_fracture::BondSet::element_rotational_stiffness_nm_rad`]). `None` without
+    /// bodies.
     pub fn stable_time_step(&self) -> Option<f64> {
         let b = &self.state.bodies;
         let mut m_max: f64 = 0.0;
@@ -508,8 +513,17 @@ impl World {
         let mut dt_c = f64::INFINITY;
         for i in 0..b.len() {
             let m = b.mass_kg[i];
-            let rho = b.core_radius_m[i] + b.dilation_m[i];
-            let rot = b.inertia_kg_m2[i].min_element() / (rho * rho);
+            // Rotational mass about principal axis a: I_a / d_a², d_a the largest arm a
+            // contact can have about that axis (core vertex distance from it + r).
+            let mut arm = DVec3::ZERO;
+            if let Some(shape) = b.shapes.get(b.shape[i] as usize) {
+                for v in shape.vertices() {
+                    let q = *v * *v;
+                    arm = arm.max(DVec3::new(q.y + q.z, q.x + q.z, q.x + q.y));
+                }
+            }
+            let arm = DVec3::new(arm.x.sqrt(), arm.y.sqrt(), arm.z.sqrt()) + b.dilation_m[i];
+            let rot = (b.inertia_kg_m2[i] / (arm * arm)).min_element();
             let k_i = k(&self.body_law, m * m_max / (m + m_max)).max(k(&self.wall_law, m));
             dt_c = dt_c.min(0.17 * (m.min(rot) / k_i).sqrt());
         }
@@ -517,13 +531,16 @@ impl World {
             return None;
         }
         if let Some(bonds) = &self.state.bonds {
-            // Each element against the sum of its bond springs (in parallel), with the
-            // same translational / rotational mass as above.
-            for (i, k_e) in bonds.element_stiffness_n_m().iter().enumerate() {
+            // Each element against its bond springs in parallel: ω² ≤ k/m + max_a k_a/I_a,
+            // the translational stiffness over the mass plus the largest, over the
+            // principal axes, rotational stiffness bound (arms from the spring points to
+            // the axis) over the principal moment (the diagonal of I⁻¹K; the sum of the
+            // two bounds covers a coupling of translation and rotation).
+            let rot = bonds.element_rotational_stiffness_nm_rad();
+            for (i, (k_e, k_r)) in bonds.element_stiffness_n_m().iter().zip(&rot).enumerate() {
                 if *k_e > 0.0 && i < b.len() {
-                    let rho = b.core_radius_m[i] + b.dilation_m[i];
-                    let m = b.mass_kg[i].min(b.inertia_kg_m2[i].min_element() / (rho * rho));
-                    dt_c = dt_c.min(0.17 * (m / k_e).sqrt());
+                    let w2 = k_e / b.mass_kg[i] + (*k_r / b.inertia_kg_m2[i]).max_element();
+                    dt_c = dt_c.min(0.17 / w2.sqrt());
                 }
             }
         }
@@ -1486,15 +1503,18 @@ impl World {
 
     /// Removes bodies from the run (e.g. fragments that left a crusher's discharge): each
     /// is deactivated like a body that left the domain (it keeps its index, its last
-    /// position and no velocity) but is not counted in [`Events::left_domain`]. Returns
-    /// the number of bodies that were active. Remove a bonded fragment whole (all the
-    /// elements its unbroken bonds join): a bond to a removed element still pulls on an
-    /// active one.
+    /// position and no velocity) but is not counted in [`Events::left_domain`], and its
+    /// face bonds are retired ([`krossa_fracture::BondSet::retire_elements`]: no longer
+    /// evaluated, so removed fragments cost nothing). Returns the number of bodies that
+    /// were active. Remove a bonded fragment whole (all the elements its unbroken bonds
+    /// join), or the bonds it had to the rest stop holding.
     pub fn remove_bodies(&mut self, bodies: &[usize]) -> usize {
         let mut removed = 0;
+        let mut retired = Vec::new();
         let b = &mut self.state.bodies;
         for &i in bodies {
             if i < b.len() && b.active[i] {
+                retired.push(i as u32);
                 b.active[i] = false;
                 b.velocity[i] = DVec3::ZERO;
                 b.angular_momentum_body[i] = DVec3::ZERO;
@@ -1508,6 +1528,9 @@ impl World {
         }
         if removed > 0 {
             self.state.rebuild_pending = true;
+            if let Some(bonds) = self.state.bonds.as_mut() {
+                bonds.retire_elements(&retired);
+            }
         }
         removed
     }

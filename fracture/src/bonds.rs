@@ -143,6 +143,9 @@ pub struct BondSet {
     element_vertices_body: Vec<[DVec3; 4]>,
     element_in_rock: Vec<bool>,
     totals: BondTotals,
+    /// Per face, whether it was retired ([`Self::retire_elements`]): not evaluated.
+    #[serde(default)]
+    retired: Vec<bool>,
     #[serde(skip)]
     scratch: Vec<FaceOut>,
 }
@@ -158,6 +161,7 @@ impl PartialEq for BondSet {
             && self.element_vertices_body == other.element_vertices_body
             && self.element_in_rock == other.element_in_rock
             && self.totals == other.totals
+            && self.retired == other.retired
     }
 }
 
@@ -177,7 +181,26 @@ impl BondSet {
             element_vertices_body: Vec::new(),
             element_in_rock: Vec::new(),
             totals: BondTotals::default(),
+            retired: Vec::new(),
             scratch: Vec::new(),
+        }
+    }
+
+    /// Retires the faces of elements taken out of the run (e.g. a fragment discharged
+    /// from a crusher): a face with a retired element is no longer evaluated, exerts no
+    /// force and never breaks (its damage is frozen; it is not counted as broken). Retire
+    /// a fragment whole: a face between a retired and an active element stops pulling on
+    /// the active one.
+    pub fn retire_elements(&mut self, elements: &[u32]) {
+        self.retired.resize(self.faces.len(), false);
+        for &e in elements {
+            if let Some(faces) = self.element_faces.get(e as usize) {
+                for &f in faces {
+                    if f != NO_FACE {
+                        self.retired[f as usize] = true;
+                    }
+                }
+            }
         }
     }
 
@@ -391,7 +414,10 @@ impl BondSet {
     pub fn element_stiffness_n_m(&self) -> Vec<f64> {
         let k = self.law.max_stiffness_pa_m();
         let mut out = vec![0.0; self.element_faces.len()];
-        for (face, springs) in self.faces.iter().zip(&self.springs) {
+        for (f, (face, springs)) in self.faces.iter().zip(&self.springs).enumerate() {
+            if self.retired.get(f).copied().unwrap_or(false) {
+                continue;
+            }
             let intact = springs
                 .iter()
                 .filter(|s| s.phase != SpringPhase::Broken)
@@ -399,6 +425,37 @@ impl BondSet {
             let kf = k * face.node_area_m2 * intact;
             out[face.elements[0] as usize] += kf;
             out[face.elements[1] as usize] += kf;
+        }
+        out
+    }
+
+    /// Per element, an upper bound of the rotational stiffness its unbroken springs give
+    /// about each of its body-frame (principal) axes, N m/rad: Σ max(K_n, K_s) · A_i · d²
+    /// with d the distance of the spring's point from the axis through the centre of mass
+    /// (a spring of stiffness ≤ k at arm d resists a rotation θ with a moment ≤ k d² θ).
+    /// With the principal moments I_a it gives the rotational stable step
+    /// `0.17 sqrt(I_a / k_a)` per axis, which for a slender element is far above
+    /// `0.17 sqrt((I_min / ρ²) / k)` (all arms taken as the bounding radius ρ).
+    pub fn element_rotational_stiffness_nm_rad(&self) -> Vec<DVec3> {
+        let k = self.law.max_stiffness_pa_m();
+        let mut out = vec![DVec3::ZERO; self.element_faces.len()];
+        for (f, (face, springs)) in self.faces.iter().zip(&self.springs).enumerate() {
+            if self.retired.get(f).copied().unwrap_or(false) {
+                continue;
+            }
+            for (i, s) in springs.iter().enumerate() {
+                if s.phase == SpringPhase::Broken {
+                    continue;
+                }
+                let ks = k * face.node_area_m2;
+                for (e, p) in [
+                    (face.elements[0], face.points_a_m[i]),
+                    (face.elements[1], face.points_b_m[i]),
+                ] {
+                    let q = p * p;
+                    out[e as usize] += ks * DVec3::new(q.y + q.z, q.x + q.z, q.x + q.y);
+                }
+            }
         }
         out
     }
@@ -436,22 +493,31 @@ impl BondSet {
         }
         let law = self.law;
         self.scratch.resize(self.faces.len(), FaceOut::default());
+        self.retired.resize(self.faces.len(), false);
         if self.faces.len() >= PARALLEL_MIN_FACES {
             self.faces
                 .par_iter()
                 .zip(self.springs.par_iter_mut())
-                .zip(self.scratch.par_iter_mut())
-                .for_each(|((face, springs), out)| {
-                    *out = face_response(&law, face, springs, bodies);
+                .zip(self.scratch.par_iter_mut().zip(self.retired.par_iter()))
+                .for_each(|((face, springs), (out, &retired))| {
+                    *out = if retired {
+                        FaceOut::default()
+                    } else {
+                        face_response(&law, face, springs, bodies)
+                    };
                 });
         } else {
-            for ((face, springs), out) in self
+            for ((face, springs), (out, &retired)) in self
                 .faces
                 .iter()
                 .zip(self.springs.iter_mut())
-                .zip(self.scratch.iter_mut())
+                .zip(self.scratch.iter_mut().zip(&self.retired))
             {
-                *out = face_response(&law, face, springs, bodies);
+                *out = if retired {
+                    FaceOut::default()
+                } else {
+                    face_response(&law, face, springs, bodies)
+                };
             }
         }
         let mut report = BondStepReport::default();

@@ -14,7 +14,7 @@
 //!   and the chain on the mantle record (shaft stress, spectra, scalogram, rainflow,
 //!   EN 1993-1-9 detail 160, one year) in `DIR/shaft/`.
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use glam::DVec3;
 use krossa_crusher::{ChamberSample, Crusher, CrusherScenario};
 use krossa_dem::{CpuBackend, RunDriver, RunOutcome, RunSink, Schedule, WallLoad, World};
@@ -26,7 +26,7 @@ use std::path::{Path, PathBuf};
 use crate::commands::chain::run_case;
 use crate::commands::run::{CHECKPOINT, CHECKPOINT_PREV, RunDir, open_samples, read_checkpoint};
 use crate::interrupt::{self, Interrupted};
-use crate::output::{write_atomic, write_rotated};
+use crate::output::{OutDir, write_atomic, write_rotated};
 use crate::pipeline;
 
 /// The built-in demo scenarios (embedded).
@@ -49,6 +49,9 @@ pub enum CrusherCommand {
     },
     /// Run a crusher scenario, then the shaft and fatigue chain on its mantle record.
     Run(CrusherRunArgs),
+    /// Compare two finished runs: table (Markdown, JSON) and Figures 9-11, power, hold-up,
+    /// product PSD and wear plots.
+    Compare(super::crusher_compare::CompareArgs),
     /// Run both built-in demos (one-sided 16 kg/s, even 32 kg/s, scaled to run on a
     /// laptop) and compare them.
     Demo {
@@ -140,8 +143,13 @@ impl RunSink for CrusherSink {
             &self.out.join(MANTLE_LOADS),
             &mantle_row(t, &mantle),
         )?;
-        let row = self.crusher.sample(world, loads).csv_row();
-        append(&mut self.chamber, &self.out.join(CHAMBER), &row)
+        let sample = self.crusher.sample(world, loads);
+        self.dir.progress.set_bodies(sample.bodies);
+        append(
+            &mut self.chamber,
+            &self.out.join(CHAMBER),
+            &sample.csv_row(),
+        )
     }
 
     fn interact(&mut self, world: &mut World) -> Result<()> {
@@ -171,7 +179,7 @@ impl RunSink for CrusherSink {
 }
 
 /// What `summary.json` holds.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct CrusherSummary {
     /// Scenario file.
     pub scenario: String,
@@ -279,6 +287,17 @@ fn p80(psd: &[krossa_fracture::PsdPoint]) -> Option<f64> {
     None
 }
 
+/// The fatigue options of the crusher's chain: EN 1993-1-9 detail 160, half-cycle
+/// residue, one year of continuous operation.
+pub fn detail_160_one_year() -> Result<pipeline::FatigueOptions> {
+    Ok(pipeline::FatigueOptions {
+        curve: krossa_fatigue::Ec3Curve::new(krossa_fatigue::DetailCategory::parse("160")?),
+        residue: krossa_fatigue::Residue::Half,
+        operating_seconds: krossa_fatigue::SECONDS_PER_YEAR,
+        bin_width_pa: None,
+    })
+}
+
 /// Runs a crusher scenario into `out`; returns its summary.
 pub fn run_scenario(
     text: &str,
@@ -289,7 +308,6 @@ pub fn run_scenario(
     ascii_vtu: bool,
 ) -> Result<CrusherSummary> {
     let (scenario, mut crusher) = load_text(text, scenario_path)?;
-    let info = crusher.info().clone();
     let schedule = Schedule::new(
         scenario.dem.time_step_s,
         1.0 / scenario.output.sample_rate_hz,
@@ -324,13 +342,7 @@ pub fn run_scenario(
     };
     let mut cpu = CpuBackend::new(threads.unwrap_or(scenario.threads))?;
     interrupt::install()?;
-    let mut dir = RunDir::open(out, &world, &schedule, resume_time, ascii_vtu, "crusher")?;
-    let expected = (info.rocks_expected * info.elements_per_rock_achieved * 0.3).max(1.0) as u64;
-    dir.progress = crate::progress::Progress::new(
-        "crusher",
-        schedule.end_step.saturating_sub(world.state().step),
-        expected,
-    );
+    let dir = RunDir::open(out, &world, &schedule, resume_time, ascii_vtu, "crusher")?;
     let mantle_header = format!("{}\n", krossa_loads::LOAD_COLUMNS.join(","));
     let mantle = open_samples(&out.join(MANTLE_LOADS), &mantle_header, resume_time)?;
     let chamber_header = format!("{}\n", ChamberSample::HEADER);
@@ -391,7 +403,7 @@ fn finish(
     }
     write_atomic(&out.join("product.csv"), text.as_bytes())?;
     let mut text = String::from(
-        "# liner wear along the height (liners at rest): Archard work per area, mean depth, peak interval-mean pressure\nliner,z_low_m,z_high_m,area_m2,work_per_area_j_m2,depth_m,peak_pressure_pa\n",
+        "# liner wear along the height (liners at rest): liner_is_mantle 1 for the mantle, 0 for the concave;\n# Archard wear work per area, area-weighted mean depth, peak interval-mean pressure\nliner_is_mantle,z_low_m,z_high_m,area_m2,work_per_area_j_m2,depth_m,peak_pressure_pa\n",
     );
     for b in crusher.wear_profile(world, 20) {
         let name = if b.wall == krossa_crusher::MANTLE {
@@ -405,6 +417,7 @@ fn finish(
         ));
     }
     write_atomic(&out.join("wear_profile.csv"), text.as_bytes())?;
+    chamber_picture(crusher, world, out)?;
     // The chain on the mantle record.
     let record = pipeline::read_loads(&out.join(MANTLE_LOADS))?;
     let fs_hz = scenario.output.sample_rate_hz;
@@ -421,12 +434,7 @@ fn finish(
     }
     let stress = krossa_loads::shaft_stress(&shaft, &record)?;
     let stress_ratio = peak_ratio(&stress.max_normal_pa, fs_hz, info.eccentric_frequency_hz);
-    let fatigue_opts = pipeline::FatigueOptions {
-        curve: krossa_fatigue::Ec3Curve::new(krossa_fatigue::DetailCategory::parse("160")?),
-        residue: krossa_fatigue::Residue::Half,
-        operating_seconds: 365.25 * 86400.0,
-        bin_width_pa: None,
-    };
+    let fatigue_opts = detail_160_one_year()?;
     let case = run_case(
         &scenario_path
             .file_stem()
@@ -491,6 +499,125 @@ fn finish(
     Ok(summary)
 }
 
+/// 2-D convex hull (monotone chain), counter-clockwise.
+fn hull_2d(mut p: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    p.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    p.dedup();
+    if p.len() < 3 {
+        return p;
+    }
+    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
+        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+    };
+    let mut h: Vec<(f64, f64)> = Vec::with_capacity(2 * p.len());
+    for pass in 0..2 {
+        let start = h.len();
+        let pts: Vec<(f64, f64)> = if pass == 0 {
+            p.clone()
+        } else {
+            p.iter().rev().copied().collect()
+        };
+        for q in pts {
+            while h.len() >= start + 2 && cross(h[h.len() - 2], h[h.len() - 1], q) <= 0.0 {
+                h.pop();
+            }
+            h.push(q);
+        }
+        h.pop();
+    }
+    h
+}
+
+/// The chamber at the end of the run as a vertical section through the axis (the x-z
+/// plane, bodies whose centre is within 0.12 m of it), the paper's Figure 7: bodies
+/// coloured by speed, liners (posed) by Archard wear work. `chamber.png` and `.svg`.
+fn chamber_picture(crusher: &Crusher, world: &World, out: &Path) -> Result<()> {
+    use crate::plot::{PolygonMap, render, viridis};
+    let b = world.bodies();
+    let v_max = (0..b.len())
+        .filter(|&i| b.active[i])
+        .map(|i| b.velocity[i].length())
+        .fold(1e-9, f64::max);
+    let mut polygons = Vec::new();
+    // Liners: the meridian at azimuth 0 and π of each, posed, as thin bands.
+    let profile = crusher.wear_profile(world, 20);
+    let w_max = profile
+        .iter()
+        .map(|p| p.work_per_area_j_m2)
+        .fold(1e-30, f64::max);
+    let t = world.time_s();
+    let r = crusher.resolved();
+    for (wall, points, offset) in [
+        (krossa_crusher::MANTLE, &r.liners.mantle.points, r.offset_z),
+        (krossa_crusher::CONCAVE, &r.liners.concave.points, 0.0),
+    ] {
+        let place = world.walls()[wall].placement(t);
+        for side in [1.0, -1.0] {
+            let posed: Vec<(f64, f64)> = points
+                .iter()
+                .map(|p| {
+                    let x = place.translation
+                        + place.rotation * DVec3::new(side * p[0], 0.0, p[1] + offset);
+                    (x.x, x.z)
+                })
+                .collect();
+            for (k, seg) in posed.windows(2).enumerate() {
+                let z_mid = 0.5 * (points[k][1] + points[k + 1][1]) + offset;
+                let work = profile
+                    .iter()
+                    .find(|p| p.wall == wall && z_mid >= p.z_low_m && z_mid < p.z_high_m)
+                    .map_or(0.0, |p| p.work_per_area_j_m2);
+                let colour = if work > 0.0 {
+                    viridis(work / w_max)
+                } else {
+                    plotters::style::RGBColor(120, 120, 120)
+                };
+                let (a, c) = (seg[0], seg[1]);
+                let (dx, dz) = (c.0 - a.0, c.1 - a.1);
+                let len = dx.hypot(dz).max(1e-12);
+                let (nx, nz) = (-dz / len * 0.006, dx / len * 0.006);
+                polygons.push((
+                    vec![
+                        (a.0 - nx, a.1 - nz),
+                        (c.0 - nx, c.1 - nz),
+                        (c.0 + nx, c.1 + nz),
+                        (a.0 + nx, a.1 + nz),
+                    ],
+                    colour,
+                ));
+            }
+        }
+    }
+    for i in (0..b.len()).filter(|&i| b.active[i] && b.position[i].y.abs() < 0.12) {
+        let shape = &b.shapes[b.shape[i] as usize];
+        let pts: Vec<(f64, f64)> = shape
+            .vertices()
+            .iter()
+            .map(|v| {
+                let x = b.position[i] + b.rotation[i] * *v;
+                (x.x, x.z)
+            })
+            .collect();
+        polygons.push((hull_2d(pts), viridis(b.velocity[i].length() / v_max)));
+    }
+    let map = PolygonMap {
+        title: format!(
+            "Chamber section y = 0 at t = {t:.2} s: bodies by speed (max {v_max:.2} m/s), liners by wear work"
+        ),
+        x_label: "x (m)".into(),
+        y_label: "z (m)".into(),
+        polygons,
+        legend: vec![
+            (viridis(0.0), "slow / no wear".into()),
+            (viridis(1.0), format!("{v_max:.2} m/s / {w_max:.3e} J/m²")),
+        ],
+    };
+    let mut dir = OutDir::new(out)?;
+    render(&mut dir, "chamber", &map)?;
+    dir.commit()?;
+    Ok(())
+}
+
 fn print_summary(name: &str, s: &CrusherSummary) {
     println!(
         "== {name}: fed {:.1} kg ({} rocks), discharged {:.1} kg, held up {:.1} kg, lost {} bodies",
@@ -538,70 +665,22 @@ pub fn run(args: &CrusherArgs) -> Result<()> {
             println!("{}", a.out.display());
             Ok(())
         }
+        CrusherCommand::Compare(a) => super::crusher_compare::run(a),
         CrusherCommand::Demo { out, threads } => {
-            let mut all = Vec::new();
             for (name, text) in [("half-feed", DEMO_HALF), ("full-feed", DEMO_FULL)] {
                 let path = PathBuf::from(format!("demo-{name}.toml"));
                 let dir = out.join(name);
                 let s = run_scenario(text, &path, &dir, Some(*threads), None, false)?;
                 print_summary(name, &s);
-                all.push((name, s));
             }
-            compare(&all, out)?;
+            let md = super::crusher_compare::compare_dirs(
+                &out.join("half-feed"),
+                &out.join("full-feed"),
+                &out.join("compare"),
+            )?;
+            print!("{md}");
+            println!("wrote {}", out.join("compare").display());
             Ok(())
         }
     }
-}
-
-/// Writes the side-by-side table (Markdown and JSON).
-fn compare(cases: &[(&str, CrusherSummary)], out: &Path) -> Result<()> {
-    if cases.len() != 2 {
-        bail!("compare needs two cases");
-    }
-    let row = |label: &str, f: &dyn Fn(&CrusherSummary) -> String| {
-        format!("| {label} | {} | {} |\n", f(&cases[0].1), f(&cases[1].1))
-    };
-    let opt = |v: Option<f64>, fmt: &dyn Fn(f64) -> String| v.map_or("-".to_string(), fmt);
-    let mut md = format!("| | {} | {} |\n|---|---|---|\n", cases[0].0, cases[1].0);
-    md += &row("fed (kg)", &|s| format!("{:.1}", s.fed_mass_kg));
-    md += &row("throughput (kg/s)", &|s| {
-        format!("{:.2}", s.throughput_kg_s)
-    });
-    md += &row("mean power (kW)", &|s| {
-        format!("{:.2}", s.mean_power_w * 1e-3)
-    });
-    md += &row("specific energy (kWh/t)", &|s| {
-        format!("{:.3}", s.specific_energy_kwh_t)
-    });
-    md += &row("P80 (mm)", &|s| {
-        opt(s.p80_m, &|p| format!("{:.1}", p * 1e3))
-    });
-    md += &row("force PSD peak ratio at n_ecc", &|s| {
-        opt(s.force_psd_peak_ratio, &|v| format!("{v:.1}"))
-    });
-    md += &row("stress PSD peak ratio at n_ecc", &|s| {
-        opt(s.stress_psd_peak_ratio, &|v| format!("{v:.1}"))
-    });
-    md += &row("D, one year", &|s| {
-        opt(s.damage_one_year, &|v| format!("{v:.3e}"))
-    });
-    md += &row("life (years)", &|s| {
-        opt(s.life_years, &|v| format!("{v:.3e}"))
-    });
-    md += &row("D per tonne", &|s| {
-        opt(s.damage_per_tonne, &|v| format!("{v:.3e}"))
-    });
-    md += &row("bodies lost", &|s| s.bodies_lost.to_string());
-    fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    write_atomic(&out.join("compare.md"), md.as_bytes())?;
-    let json = serde_json::to_string_pretty(
-        &cases
-            .iter()
-            .map(|(n, s)| serde_json::json!({ "case": n, "summary": s }))
-            .collect::<Vec<_>>(),
-    )?;
-    write_atomic(&out.join("compare.json"), format!("{json}\n").as_bytes())?;
-    print!("{md}");
-    println!("wrote {}", out.join("compare.md").display());
-    Ok(())
 }

@@ -4,6 +4,7 @@ pub mod bench;
 pub mod brazilian;
 pub mod chain;
 pub mod crusher;
+pub mod crusher_compare;
 pub mod example;
 pub mod fatigue;
 pub mod mesh;
