@@ -40,6 +40,13 @@ pub const CONCAVE: usize = 1;
 /// Rocks whose elements the time-step check looks at before a run (a later rock with a
 /// thinner element still stops the run with the engine's time-step error).
 pub const TIME_STEP_ROCKS: u64 = 12;
+/// A fragment with an element this far below the exit is discharged whole even when its
+/// centre of mass is still above it (m): a damaged fragment whose elements hang on by
+/// partly broken faces is strung out through the gap and would otherwise leave the
+/// domain element by element.
+pub const HANGING_M: f64 = 0.25;
+/// Height of the feed hopper's lid above the feed level (m).
+pub const LID_ABOVE_FEED_M: f64 = 0.6;
 /// Magic bytes of a crusher checkpoint.
 pub const CHECKPOINT_MAGIC: &[u8; 8] = b"KROSSACR";
 /// Placement attempts per rock and sample before it is deferred.
@@ -377,7 +384,8 @@ impl Crusher {
         Ok(w.stable_time_step().unwrap_or(f64::INFINITY))
     }
 
-    /// The walls: mantle (precessing about the pivot), concave, and the spider.
+    /// The walls: mantle (precessing about the pivot), concave, the feed hopper with its
+    /// lid, and the spider.
     ///
     /// # Errors
     /// Degenerate liner meshes.
@@ -410,6 +418,28 @@ impl Crusher {
                 wear_coefficient_per_pa: m.wear_coefficient_per_pa,
             },
         ];
+        // The feed hopper: a cylinder continuing the concave's top edge up past the feed
+        // level, under a lid, so that nothing thrown up by the crushing leaves the machine.
+        let (c_top, _) = r.liners.concave.z_range();
+        let lid = self.levels.feed_z + LID_ABOVE_FEED_M;
+        walls.push(Wall {
+            name: "hopper".into(),
+            mesh: revolve(
+                &crate::chamber::Profile {
+                    points: vec![
+                        [0.0, lid],
+                        [self.levels.hopper_r, lid],
+                        [self.levels.hopper_r, c_top],
+                    ],
+                },
+                0.0,
+                segs,
+            )?,
+            dilation_radius_m: 0.0,
+            motion: WallMotion::Fixed,
+            reference_point_m: pivot,
+            wear_coefficient_per_pa: 0.0,
+        });
         if r.scenario.chamber.spider {
             walls.push(Wall {
                 name: "spider".into(),
@@ -559,18 +589,21 @@ impl Crusher {
         if let Some(bonds) = world.bonds() {
             let n = bonds.element_count().min(b.len());
             let ids = world.fragment_ids()?;
-            // Per fragment: mass and Σ m z over its active elements.
-            let mut frag: HashMap<u32, (f64, f64)> = HashMap::new();
+            // Per fragment: mass, Σ m z and the lowest element over its active elements.
+            let mut frag: HashMap<u32, (f64, f64, f64)> = HashMap::new();
             for (e, &id) in ids.iter().enumerate().take(n) {
                 if b.active[e] && bonds.element_in_rock(e) {
-                    let f = frag.entry(id).or_insert((0.0, 0.0));
+                    let f = frag.entry(id).or_insert((0.0, 0.0, f64::INFINITY));
                     f.0 += b.mass_kg[e];
                     f.1 += b.mass_kg[e] * b.position[e].z;
+                    f.2 = f.2.min(b.position[e].z);
                 }
             }
+            // Out when the centre of mass is below the exit, or when an element hangs
+            // [`HANGING_M`] below it (a damaged fragment strung out through the gap).
             let mut out: Vec<u32> = frag
                 .iter()
-                .filter(|(_, (m, mz))| *m > 0.0 && mz / m < exit)
+                .filter(|(_, (m, mz, low))| *m > 0.0 && (mz / m < exit || *low < exit - HANGING_M))
                 .map(|(id, _)| *id)
                 .collect();
             out.sort_unstable();
@@ -582,7 +615,7 @@ impl Crusher {
                     .map(|s| (s.id, s))
                     .collect();
                 for id in &out {
-                    let (m, _) = frag[id];
+                    let (m, _, _) = frag[id];
                     let mut count = 0;
                     for (e, &owner) in ids.iter().enumerate().take(n) {
                         if owner == *id && b.active[e] {

@@ -148,7 +148,7 @@ impl RunSink for Recorder {
 /// 0.12 s (rigid rocks only: none reaches the chamber yet).
 fn feed_scenario(duration: f64) -> String {
     DEMO.replace("duration_s = 4.0", &format!("duration_s = {duration}"))
-        .replace("mass_rate_kg_s = 16.0", "mass_rate_kg_s = 30.0")
+        .replace("mass_rate_kg_s = 8.0", "mass_rate_kg_s = 30.0")
         .replace("width_deg = 180.0", "width_deg = 60.0")
         .replace(
             "checkpoint_interval_s = 1.0",
@@ -302,7 +302,7 @@ fn bad_input_names_the_key() {
             "feed.distribution.width_deg",
         ),
         (
-            "mass_rate_kg_s = 16.0",
+            "mass_rate_kg_s = 8.0",
             "mass_rate_kg_s = 5000.0",
             "feed.mass_rate_kg_s",
         ),

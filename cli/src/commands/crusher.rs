@@ -406,11 +406,7 @@ fn finish(
         "# liner wear along the height (liners at rest): liner_is_mantle 1 for the mantle, 0 for the concave;\n# Archard wear work per area, area-weighted mean depth, peak interval-mean pressure\nliner_is_mantle,z_low_m,z_high_m,area_m2,work_per_area_j_m2,depth_m,peak_pressure_pa\n",
     );
     for b in crusher.wear_profile(world, 20) {
-        let name = if b.wall == krossa_crusher::MANTLE {
-            "mantle"
-        } else {
-            "concave"
-        };
+        let name = u8::from(b.wall == krossa_crusher::MANTLE);
         text.push_str(&format!(
             "{name},{},{},{},{},{},{}\n",
             b.z_low_m, b.z_high_m, b.area_m2, b.work_per_area_j_m2, b.depth_m, b.peak_pressure_pa
