@@ -268,9 +268,6 @@ fn paper_scenarios_run_1000_steps() {
     }
 }
 
-/// Stands for the demo's time-step line, whatever its value (found below).
-const DT_LINE: &str = "time_step_s = ";
-
 fn error_of(text: &str) -> String {
     let s = match CrusherScenario::from_toml(text) {
         Ok(s) => s,
@@ -308,18 +305,17 @@ fn bad_input_names_the_key() {
         ),
         ("speed_rpm = 290.0", "speed_rpm = nan", "machine.speed_rpm"),
         ("css_m = 0.048", "css_m = 0.048\ncss_mm = 48", "css_mm"),
-        (DT_LINE, "time_step_s = 1.0e-4", "dem.time_step_s"),
+        (
+            "allow_unstable_time_step = true",
+            "allow_unstable_time_step = false",
+            "dem.time_step_s",
+        ),
         (
             "coarse = { hopper_height_m = 0.15 }",
             "coarse = { feed_opening_m = 0.05 }",
             "chamber.coarse.feed_opening_m",
         ),
     ] {
-        let from = if from == DT_LINE {
-            DEMO.lines().find(|l| l.starts_with(DT_LINE)).unwrap()
-        } else {
-            from
-        };
         assert!(DEMO.contains(from), "{from}");
         let e = error_of(&DEMO.replace(from, to));
         assert!(e.contains(key), "{key}: {e}");

@@ -491,9 +491,7 @@ impl World {
     /// a wall), so a mixed world of rigid rocks and their small elements is not held to
     /// the lightest mass against the heaviest impact; for equal bodies this is
     /// 0.17 √(m_min / k(m_max / 2)). A bonded element is also held to its springs:
-    /// 0.17 / √(k/m + max_a k_a / I_a), k their translational stiffness and k_a their
-    /// rotational stiffness about principal axis a
-    /// ([`krossa_fracture::BondSet::element_rotational_stiffness_nm_rad`]). `None` without
+    /// 0.17 √(min(m, I_min/ρ²) / k), k their translational stiffness. `None` without
     /// bodies.
     pub fn stable_time_step(&self) -> Option<f64> {
         let b = &self.state.bodies;
@@ -531,16 +529,19 @@ impl World {
             return None;
         }
         if let Some(bonds) = &self.state.bonds {
-            // Each element against its bond springs in parallel: ω² ≤ k/m + max_a k_a/I_a,
-            // the translational stiffness over the mass plus the largest, over the
-            // principal axes, rotational stiffness bound (arms from the spring points to
-            // the axis) over the principal moment (the diagonal of I⁻¹K; the sum of the
-            // two bounds covers a coupling of translation and rotation).
-            let rot = bonds.element_rotational_stiffness_nm_rad();
-            for (i, (k_e, k_r)) in bonds.element_stiffness_n_m().iter().zip(&rot).enumerate() {
+            // Each element against the sum of its bond springs (in parallel), with its
+            // mass or its rotational mass I_min / ρ², whichever is smaller. (A tighter
+            // rotational bound, per principal axis with the springs' real arms, raised
+            // the Brazilian disc's estimate by 10 % and its step of 0.8 × the estimate
+            // then diverged: with Table 1's damping β = 1e-5 s the highest modes are
+            // overdamped, ξ = β ω / 2 ≈ 9, and the damped stability limit
+            // (2/ω)(√(1 + ξ²) − ξ) ≈ 0.11/ω eats the margin of the 0.17 rule; this
+            // conservative form is the one the studies were validated with.)
+            for (i, k_e) in bonds.element_stiffness_n_m().iter().enumerate() {
                 if *k_e > 0.0 && i < b.len() {
-                    let w2 = k_e / b.mass_kg[i] + (*k_r / b.inertia_kg_m2[i]).max_element();
-                    dt_c = dt_c.min(0.17 / w2.sqrt());
+                    let rho = b.core_radius_m[i] + b.dilation_m[i];
+                    let m = b.mass_kg[i].min(b.inertia_kg_m2[i].min_element() / (rho * rho));
+                    dt_c = dt_c.min(0.17 * (m / k_e).sqrt());
                 }
             }
         }

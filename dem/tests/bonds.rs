@@ -155,38 +155,24 @@ fn broken_bond_releases_g_ic_and_hands_over_to_contact() {
     panic!("the broken pair did not bounce off by contact (touched: {touched})");
 }
 
-/// The stable step of a bonded pair is the bond limit 0.17 / √(k/m + max_a k_a/I_a), to
-/// 1e-12: k = max(K_n, K_s)·A_F (three springs of A_F/3 each), and k_a the springs'
-/// rotational stiffness bound about principal axis a, Σ k_s d_a² with d_a the distance of
-/// each shared-face node from that axis through the element's centre of mass (computed
-/// here from the mesh nodes and the body's pose, independently of the bond set).
+/// The stable step of a bonded pair is the bond limit 0.17 √(m/k), k = max(K_n, K_s)·A_F
+/// (three springs of A_F/3 each), m the smaller of the element's mass and rotational
+/// mass, to 1e-12.
 #[test]
 fn bonds_limit_the_stable_step() {
     let mut w = World::new(config(1e-8), vec![], vec![]).unwrap();
-    let mesh = two_tets();
-    w.add_bonded_rock(&mesh, R_D, RHO, &law(0.0), DVec3::ZERO, DVec3::ZERO)
+    w.add_bonded_rock(&two_tets(), R_D, RHO, &law(0.0), DVec3::ZERO, DVec3::ZERO)
         .unwrap();
     let b = w.bodies();
     let area = 3f64.sqrt() / 2.0 * 0.02f64.powi(2);
     let k = law(0.0).max_stiffness_pa_m() * area;
-    let shared: Vec<DVec3> = mesh.tets[0]
-        .iter()
-        .filter(|n| mesh.tets[1].contains(n))
-        .map(|&n| DVec3::from_array(mesh.nodes[n as usize]))
-        .collect();
-    assert_eq!(shared.len(), 3);
-    let expect = (0..2)
+    let m = (0..2)
         .map(|i| {
-            let mut k_rot = DVec3::ZERO;
-            for p in &shared {
-                let q = b.rotation[i].conjugate() * (*p - b.position[i]);
-                let q2 = q * q;
-                k_rot += k / 3.0 * DVec3::new(q2.y + q2.z, q2.x + q2.z, q2.x + q2.y);
-            }
-            let w2 = k / b.mass_kg[i] + (k_rot / b.inertia_kg_m2[i]).max_element();
-            0.17 / w2.sqrt()
+            let rho = b.core_radius_m[i] + b.dilation_m[i];
+            b.mass_kg[i].min(b.inertia_kg_m2[i].min_element() / (rho * rho))
         })
         .fold(f64::INFINITY, f64::min);
+    let expect = 0.17 * (m / k).sqrt();
     let got = w.stable_time_step().unwrap();
     assert!(
         (got - expect).abs() < 1e-12 * expect,

@@ -429,37 +429,6 @@ impl BondSet {
         out
     }
 
-    /// Per element, an upper bound of the rotational stiffness its unbroken springs give
-    /// about each of its body-frame (principal) axes, N m/rad: Σ max(K_n, K_s) · A_i · d²
-    /// with d the distance of the spring's point from the axis through the centre of mass
-    /// (a spring of stiffness ≤ k at arm d resists a rotation θ with a moment ≤ k d² θ).
-    /// With the principal moments I_a it gives the rotational stable step
-    /// `0.17 sqrt(I_a / k_a)` per axis, which for a slender element is far above
-    /// `0.17 sqrt((I_min / ρ²) / k)` (all arms taken as the bounding radius ρ).
-    pub fn element_rotational_stiffness_nm_rad(&self) -> Vec<DVec3> {
-        let k = self.law.max_stiffness_pa_m();
-        let mut out = vec![DVec3::ZERO; self.element_faces.len()];
-        for (f, (face, springs)) in self.faces.iter().zip(&self.springs).enumerate() {
-            if self.retired.get(f).copied().unwrap_or(false) {
-                continue;
-            }
-            for (i, s) in springs.iter().enumerate() {
-                if s.phase == SpringPhase::Broken {
-                    continue;
-                }
-                let ks = k * face.node_area_m2;
-                for (e, p) in [
-                    (face.elements[0], face.points_a_m[i]),
-                    (face.elements[1], face.points_b_m[i]),
-                ] {
-                    let q = p * p;
-                    out[e as usize] += ks * DVec3::new(q.y + q.z, q.x + q.z, q.x + q.y);
-                }
-            }
-        }
-        out
-    }
-
     /// Evaluates every spring, adds the bond forces and torques (about each element's
     /// centre of mass, world frame) to `forces_n` / `torques_n_m`, and advances the damage.
     ///
