@@ -145,6 +145,29 @@ pub struct ShaftResult {
     pub summary: ShaftSummary,
 }
 
+/// The Welch segment length for a record of `samples` samples: `nperseg` halved until
+/// at least two segments fit (not below 64), so a short record (a scaled demo) still gets
+/// a spectrum.
+pub fn nperseg_for(samples: usize, nperseg: usize) -> usize {
+    let mut n = nperseg;
+    while n > samples / 2 && n > 64 {
+        n /= 2;
+    }
+    n
+}
+
+/// The median PSD value over the frequencies in `band_hz` (inclusive); NaN when none.
+pub fn band_median(psd: &loads::Psd, band_hz: (f64, f64)) -> f64 {
+    median(
+        psd.frequency_hz
+            .iter()
+            .zip(&psd.value)
+            .filter(|(f, _)| (band_hz.0..=band_hz.1).contains(*f))
+            .map(|(_, v)| *v)
+            .collect(),
+    )
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     if v.is_empty() {
         return f64::NAN;
@@ -183,14 +206,7 @@ pub fn shaft_stage(
         opts.mark_hz,
         0.5,
     );
-    let band: Vec<f64> = magnitude_psd
-        .frequency_hz
-        .iter()
-        .zip(&magnitude_psd.value)
-        .filter(|(f, _)| (1.0..=50.0).contains(*f))
-        .map(|(_, v)| *v)
-        .collect();
-    let level = median(band);
+    let level = band_median(magnitude_psd, (1.0, 50.0));
     let summary = ShaftSummary {
         samples: record.len(),
         rate_hz: fs,

@@ -194,10 +194,6 @@ pub struct Crusher {
     pub state: CrusherState,
 }
 
-fn rotation_of(q: [f64; 4]) -> DQuat {
-    DQuat::from_xyzw(q[0], q[1], q[2], q[3])
-}
-
 impl Crusher {
     /// Prepares a crusher: the levels of the chamber, the bond law, the first rocks
     /// (their mass and element count for [`Crusher::info`]) and the time-step check on
@@ -520,7 +516,7 @@ impl Crusher {
         let (init, placed) = self.placed(
             &rock,
             DVec3::from_array(r.center_m),
-            rotation_of(r.rotation),
+            DQuat::from_array(r.rotation),
         )?;
         let q = init.principal_axes.normalize().conjugate();
         let x = init.center_of_mass_m;
@@ -588,7 +584,12 @@ impl Crusher {
         self.state.rigid = rigid_keep;
         if let Some(bonds) = world.bonds() {
             let n = bonds.element_count().min(b.len());
-            let ids = world.fragment_ids()?;
+            // One union-find for the fragment of each element and, when some leave, their
+            // sizes.
+            let mut tracker = FragmentTracker::new(bonds, &b.mass_kg[..n])?;
+            let ids: Vec<u32> = (0..n as u32)
+                .map(|e| tracker.fragment_of(bonds, e).unwrap_or(e))
+                .collect();
             // Per fragment: mass, Σ m z and the lowest element over its active elements.
             let mut frag: HashMap<u32, (f64, f64, f64)> = HashMap::new();
             for (e, &id) in ids.iter().enumerate().take(n) {
@@ -608,7 +609,6 @@ impl Crusher {
                 .collect();
             out.sort_unstable();
             if !out.is_empty() {
-                let mut tracker = FragmentTracker::new(bonds, &b.mass_kg[..n])?;
                 let sizes: HashMap<u32, FragmentSize> = tracker
                     .sizes(bonds, &b.position[..n], &b.rotation[..n])?
                     .into_iter()

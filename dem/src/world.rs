@@ -483,8 +483,9 @@ impl World {
     /// The stable time step dt_c = 0.17 √(m / k), smallest over the bodies: m is the body's
     /// mass or its smallest rotational mass I_a / d_a² (I_a a principal moment, d_a the
     /// largest distance of a core vertex from that axis plus the dilation: the longest arm
-    /// a contact force has about it), whichever is smaller; k the Hertz stiffness of a vertex contact (R* = largest dilation radius)
-    /// at the overlap of an undamped impact at the characteristic speed, of the body
+    /// a contact force has about it), whichever is smaller; k the Hertz stiffness of a
+    /// vertex contact (R* = largest dilation radius) at the overlap of an undamped impact
+    /// at the characteristic speed, of the body
     /// against the heaviest body (effective mass m m_max / (m + m_max)) or a wall (its own
     /// mass), whichever is stiffer. Each body is paired with the stiffest contact it can
     /// have (a light element's impact on a heavy rock is softer than the heavy rock's on
@@ -1357,12 +1358,7 @@ impl World {
             }
             let x = b.position[i];
             if x.cmplt(lo).any() || x.cmpgt(hi).any() {
-                b.active[i] = false;
-                b.velocity[i] = DVec3::ZERO;
-                b.angular_momentum_body[i] = DVec3::ZERO;
-                b.force[i] = DVec3::ZERO;
-                b.torque[i] = DVec3::ZERO;
-                self.omega[i] = DVec3::ZERO;
+                deactivate(b, &mut self.omega, i);
                 self.state.events.left_domain += 1;
                 self.state.rebuild_pending = true;
             }
@@ -1484,11 +1480,7 @@ impl World {
                 .collect(),
             tets: mesh_body.tets.clone(),
         };
-        b.active[i] = false;
-        b.velocity[i] = DVec3::ZERO;
-        b.angular_momentum_body[i] = DVec3::ZERO;
-        b.force[i] = DVec3::ZERO;
-        b.torque[i] = DVec3::ZERO;
+        deactivate(b, &mut self.omega, i);
         self.state.rebuild_pending = true;
         // The velocity field about the body's centre; add_bonded_rock uses the elements'
         // centre, which is the same point for a mesh that fills the body.
@@ -1516,14 +1508,7 @@ impl World {
         for &i in bodies {
             if i < b.len() && b.active[i] {
                 retired.push(i as u32);
-                b.active[i] = false;
-                b.velocity[i] = DVec3::ZERO;
-                b.angular_momentum_body[i] = DVec3::ZERO;
-                b.force[i] = DVec3::ZERO;
-                b.torque[i] = DVec3::ZERO;
-                if let Some(w) = self.omega.get_mut(i) {
-                    *w = DVec3::ZERO;
-                }
+                deactivate(b, &mut self.omega, i);
                 removed += 1;
             }
         }
@@ -1794,6 +1779,20 @@ impl World {
         self.pose_walls();
         self.omega = self.compute_omega();
         Ok(())
+    }
+}
+
+/// Takes body i out of the run: inactive, at rest, no force (it keeps its index and its
+/// last pose). The one place that does it, for a body that left the domain, a rigid rock
+/// replaced by its elements and a removed body.
+fn deactivate(b: &mut Bodies, omega: &mut [DVec3], i: usize) {
+    b.active[i] = false;
+    b.velocity[i] = DVec3::ZERO;
+    b.angular_momentum_body[i] = DVec3::ZERO;
+    b.force[i] = DVec3::ZERO;
+    b.torque[i] = DVec3::ZERO;
+    if let Some(w) = omega.get_mut(i) {
+        *w = DVec3::ZERO;
     }
 }
 

@@ -48,7 +48,7 @@ pub enum CrusherCommand {
         scenario: PathBuf,
     },
     /// Run a crusher scenario, then the shaft and fatigue chain on its mantle record.
-    Run(CrusherRunArgs),
+    Run(crate::commands::run::RunArgs),
     /// Compare two finished runs: table (Markdown, JSON) and Figures 9-11, power, hold-up,
     /// product PSD and wear plots.
     Compare(super::crusher_compare::CompareArgs),
@@ -62,25 +62,6 @@ pub enum CrusherCommand {
         #[arg(long, default_value_t = 0)]
         threads: usize,
     },
-}
-
-/// Arguments of `krossa crusher run`.
-#[derive(Debug, Clone, clap::Args)]
-pub struct CrusherRunArgs {
-    /// Scenario file (TOML).
-    pub scenario: PathBuf,
-    /// Output directory.
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Worker threads (overrides the scenario; 0 = all cores).
-    #[arg(long)]
-    pub threads: Option<usize>,
-    /// Continue from DIR/checkpoint.msgpack of a run of the same scenario.
-    #[arg(long)]
-    pub resume: Option<PathBuf>,
-    /// Write the VTU frames as ASCII text.
-    #[arg(long)]
-    pub ascii_vtu: bool,
 }
 
 /// Arguments of `krossa crusher`.
@@ -241,10 +222,7 @@ pub struct CrusherSummary {
 /// The strongest PSD peak within ±0.5 Hz of `f_hz` over the median PSD in 1–20 Hz.
 pub fn peak_ratio(signal: &[f64], fs_hz: f64, f_hz: f64) -> Option<f64> {
     let n = signal.len();
-    let mut nperseg = 2048usize;
-    while nperseg > n / 2 && nperseg > 64 {
-        nperseg /= 2;
-    }
+    let nperseg = pipeline::nperseg_for(n, 2048);
     if n < 2 * nperseg {
         return None;
     }
@@ -254,18 +232,7 @@ pub fn peak_ratio(signal: &[f64], fs_hz: f64, f_hz: f64) -> Option<f64> {
     };
     let psd = krossa_loads::welch(signal, fs_hz, &params).ok()?;
     let peak = krossa_loads::peak_near(&psd.frequency_hz, &psd.value, f_hz, 0.5)?;
-    let mut band: Vec<f64> = psd
-        .frequency_hz
-        .iter()
-        .zip(&psd.value)
-        .filter(|(f, _)| (1.0..=20.0).contains(*f))
-        .map(|(_, v)| *v)
-        .collect();
-    if band.is_empty() {
-        return None;
-    }
-    band.sort_by(f64::total_cmp);
-    let median = band[band.len() / 2];
+    let median = pipeline::band_median(&psd, (1.0, 20.0));
     Some(peak.value / median).filter(|v| v.is_finite())
 }
 
@@ -424,10 +391,7 @@ fn finish(
         mark_hz: info.eccentric_frequency_hz,
         ..Default::default()
     };
-    let n = record.len();
-    while spectral.welch.nperseg > n / 2 && spectral.welch.nperseg > 64 {
-        spectral.welch.nperseg /= 2;
-    }
+    spectral.welch.nperseg = pipeline::nperseg_for(record.len(), spectral.welch.nperseg);
     let stress = krossa_loads::shaft_stress(&shaft, &record)?;
     let stress_ratio = peak_ratio(&stress.max_normal_pa, fs_hz, info.eccentric_frequency_hz);
     let fatigue_opts = detail_160_one_year()?;

@@ -184,10 +184,7 @@ pub fn compare_dirs(a: &Path, b: &Path, out: &Path) -> Result<String> {
             mark_hz: f_ecc,
             ..Default::default()
         };
-        let n = c.record.len();
-        while spectral.welch.nperseg > n / 2 && spectral.welch.nperseg > 64 {
-            spectral.welch.nperseg /= 2;
-        }
+        spectral.welch.nperseg = pipeline::nperseg_for(c.record.len(), spectral.welch.nperseg);
         results.push(pipeline::shaft_stage(&c.record, &shaft, &spectral)?);
     }
     // Figure 9: stress against time and its PSD.
