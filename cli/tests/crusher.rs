@@ -22,8 +22,15 @@ fn scratch(name: &str) -> PathBuf {
 /// The demo shortened to `duration` s of a 30 kg/s feed (rigid rocks falling: cheap),
 /// with a checkpoint every 0.04 s.
 fn short(duration: f64) -> String {
+    for pattern in [
+        "duration_s = 4.0",
+        "mass_rate_kg_s = 4.0",
+        "checkpoint_interval_s = 1.0",
+    ] {
+        assert!(DEMO.contains(pattern), "the demo scenario lost `{pattern}`");
+    }
     DEMO.replace("duration_s = 4.0", &format!("duration_s = {duration}"))
-        .replace("mass_rate_kg_s = 8.0", "mass_rate_kg_s = 30.0")
+        .replace("mass_rate_kg_s = 4.0", "mass_rate_kg_s = 30.0")
         .replace(
             "checkpoint_interval_s = 1.0",
             "checkpoint_interval_s = 0.04",
@@ -183,7 +190,7 @@ fn bad_input_names_the_key_and_writes_nothing() {
             "feed.distribution.center_deg",
         ),
         (
-            "mass_rate_kg_s = 8.0",
+            "mass_rate_kg_s = 4.0",
             "mass_rate_kg_s = 900.0",
             "feed.mass_rate_kg_s",
         ),

@@ -24,6 +24,7 @@
 
 use glam::{DQuat, DVec3};
 use krossa_contact::WallMesh;
+use krossa_geometry::TriMesh;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{CrusherError, Result, bad_key};
@@ -375,6 +376,149 @@ pub struct Liners {
     pub concave: Profile,
     /// Pivot height on the axis (m).
     pub pivot_z_m: f64,
+    /// The liners' own surfaces when they came from STL files (mantle at rest before the
+    /// height offset, concave), used as the walls instead of revolving the profiles; the
+    /// profiles are then their envelopes ([`Profile::from_liner_mesh`]).
+    pub meshes: Option<(TriMesh, TriMesh)>,
+}
+
+/// Heights at which [`Profile::from_liner_mesh`] samples a liner surface.
+pub const STL_PROFILE_LEVELS: usize = 96;
+
+/// Most distinct vertex heights [`Profile::from_liner_mesh`] samples at (a revolved
+/// profile has one per profile point; a scanned surface has too many to be useful).
+pub const STL_MAX_VERTEX_LEVELS: usize = 4096;
+
+/// Azimuth bins of the axisymmetry check of [`Profile::from_liner_mesh`].
+const STL_AZIMUTH_BINS: usize = 24;
+
+impl Profile {
+    /// The working profile of an axisymmetric liner surface (the z axis is the machine's
+    /// axis): at [`STL_PROFILE_LEVELS`] heights over its z range, the plane section of
+    /// the triangles, and of the section's points the largest radius for a mantle
+    /// (`outer`: its outside is the working face) or the smallest for a concave (its
+    /// inside), top first. A liner whose working radius varies round the axis (per
+    /// 15° bin) by more than max(2 mm, 2 % of the radius) at any height is refused: the
+    /// settings are computed from the profile, which then would not describe it.
+    ///
+    /// # Errors
+    /// A message naming the height for an empty section, a hole or a non-axisymmetric
+    /// surface.
+    pub fn from_liner_mesh(mesh: &TriMesh, outer: bool) -> std::result::Result<Profile, String> {
+        mesh.validate("liner").map_err(|e| e.to_string())?;
+        if mesh.triangles.is_empty() {
+            return Err("the surface has no triangles".into());
+        }
+        let (z_lo, z_hi) = mesh
+            .vertices
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v[2]), hi.max(v[2]))
+            });
+        if z_hi - z_lo <= 1e-3 {
+            return Err(format!(
+                "the surface spans {:.3e} m in z: a liner must span at least 1 mm of height",
+                z_hi - z_lo
+            ));
+        }
+        // The levels: every vertex height (so a revolved profile's kinks are kept exactly)
+        // when there are at most STL_MAX_VERTEX_LEVELS of them, and a uniform sampling.
+        let span = z_hi - z_lo;
+        let tol = 1e-9 * span;
+        let mut levels: Vec<f64> = mesh.vertices.iter().map(|v| v[2]).collect();
+        levels.sort_by(|a, b| b.total_cmp(a));
+        levels.dedup_by(|a, b| (*a - *b).abs() <= tol);
+        if levels.len() > STL_MAX_VERTEX_LEVELS {
+            levels.clear();
+        }
+        levels.extend(
+            (0..STL_PROFILE_LEVELS)
+                .map(|k| z_hi - span * k as f64 / (STL_PROFILE_LEVELS - 1) as f64),
+        );
+        levels.sort_by(|a, b| b.total_cmp(a));
+        levels.dedup_by(|a, b| (*a - *b).abs() <= 1e-6 * span);
+        let mut points = Vec::with_capacity(levels.len());
+        for &z in &levels {
+            let mut bins = [f64::NAN; STL_AZIMUTH_BINS];
+            let mut on_axis = 0usize;
+            let mut keep = |x: f64, y: f64| {
+                let r = x.hypot(y);
+                if r <= 1e-9 * span.max(1.0) {
+                    on_axis += 1;
+                    return;
+                }
+                let phi = y.atan2(x).rem_euclid(std::f64::consts::TAU);
+                let b = ((phi / std::f64::consts::TAU * STL_AZIMUTH_BINS as f64) as usize)
+                    .min(STL_AZIMUTH_BINS - 1);
+                let old = bins[b];
+                bins[b] = if old.is_nan() {
+                    r
+                } else if outer {
+                    old.max(r)
+                } else {
+                    old.min(r)
+                };
+            };
+            for v in &mesh.vertices {
+                if (v[2] - z).abs() <= tol {
+                    keep(v[0], v[1]);
+                }
+            }
+            for t in &mesh.triangles {
+                let v = t.map(|i| mesh.vertices[i as usize]);
+                for e in 0..3 {
+                    let (a, b) = (v[e], v[(e + 1) % 3]);
+                    if (a[2] - z).abs() > tol
+                        && (b[2] - z).abs() > tol
+                        && (a[2] - z) * (b[2] - z) < 0.0
+                    {
+                        let u = (z - a[2]) / (b[2] - a[2]);
+                        keep(a[0] + u * (b[0] - a[0]), a[1] + u * (b[1] - a[1]));
+                    }
+                }
+            }
+            if on_axis > 0 && bins.iter().all(|r| r.is_nan()) {
+                // An apex on the axis (a mantle's top, a closed bottom).
+                points.push([0.0, z]);
+                continue;
+            }
+            let found: Vec<f64> = bins.iter().copied().filter(|r| !r.is_nan()).collect();
+            if found.len() < STL_AZIMUTH_BINS {
+                return Err(format!(
+                    "at z = {z:.4} m the section covers {} of {STL_AZIMUTH_BINS} 15° sectors round \
+                     the z axis: expected an axisymmetric liner, closed round the machine's axis",
+                    found.len()
+                ));
+            }
+            let (lo, hi) = found.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &r| {
+                (lo.min(r), hi.max(r))
+            });
+            let r = if outer { hi } else { lo };
+            if hi - lo > (0.02 * r).max(2e-3) {
+                return Err(format!(
+                    "at z = {z:.4} m the working radius varies from {lo:.4} to {hi:.4} m round \
+                     the axis: expected an axisymmetric liner (within max(2 mm, 2 %))"
+                ));
+            }
+            points.push([r, z]);
+        }
+        Ok(Profile { points })
+    }
+}
+
+/// A liner surface as a wall mesh, raised by `offset_z`.
+///
+/// # Errors
+/// [`CrusherError::Chamber`] for a degenerate mesh.
+pub fn liner_wall_mesh(mesh: &TriMesh, offset_z: f64) -> Result<WallMesh> {
+    WallMesh::new(
+        mesh.vertices
+            .iter()
+            .map(|v| DVec3::new(v[0], v[1], v[2] + offset_z))
+            .collect(),
+        mesh.triangles.clone(),
+    )
+    .map_err(|e| CrusherError::Chamber(e.to_string()))
 }
 
 /// CSS and OSS of a posed mantle.
@@ -611,6 +755,7 @@ mod tests {
             mantle,
             concave,
             pivot_z_m: 2.1,
+            meshes: None,
         }
     }
 

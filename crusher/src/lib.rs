@@ -30,7 +30,9 @@ pub mod feeder;
 pub mod machine;
 pub mod scenario;
 
-pub use chamber::{CoarseChamber, Liners, Profile, SetUp, Settings};
+pub use chamber::{
+    CoarseChamber, Liners, Profile, STL_PROFILE_LEVELS, SetUp, Settings, liner_wall_mesh, revolve,
+};
 pub use error::{CrusherError, Result};
 pub use feeder::{AngularDistribution, FeedRock, FeedSize, FeedSpec};
 pub use machine::{

@@ -28,7 +28,7 @@ use krossa_fracture::{
 use krossa_geometry::TetMesh;
 use serde::{Deserialize, Serialize};
 
-use crate::chamber::{revolve, spider_mesh};
+use crate::chamber::{liner_wall_mesh, revolve, spider_mesh};
 use crate::error::{CrusherError, Result, bad_key};
 use crate::feeder::FeedRock;
 use crate::scenario::{CrusherInfo, Resolved};
@@ -394,7 +394,10 @@ impl Crusher {
         let mut walls = vec![
             Wall {
                 name: "mantle".into(),
-                mesh: revolve(&r.liners.mantle, r.offset_z, segs)?,
+                mesh: match &r.liners.meshes {
+                    Some((mantle, _)) => liner_wall_mesh(mantle, r.offset_z)?,
+                    None => revolve(&r.liners.mantle, r.offset_z, segs)?,
+                },
                 dilation_radius_m: 0.0,
                 motion: WallMotion::Precession {
                     pivot_m: pivot,
@@ -407,7 +410,10 @@ impl Crusher {
             },
             Wall {
                 name: "concave".into(),
-                mesh: revolve(&r.liners.concave, 0.0, segs)?,
+                mesh: match &r.liners.meshes {
+                    Some((_, concave)) => liner_wall_mesh(concave, 0.0)?,
+                    None => revolve(&r.liners.concave, 0.0, segs)?,
+                },
                 dilation_radius_m: 0.0,
                 motion: WallMotion::Fixed,
                 reference_point_m: pivot,

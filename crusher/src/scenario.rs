@@ -1,5 +1,5 @@
 //! A crusher scenario (TOML) and its resolved set-up: the machine (set-up, CSS, throw,
-//! speed, spin), the chamber (built-in coarse chamber or a CSV profile), the feed, the
+//! speed, spin), the chamber (built-in coarse chamber, a CSV profile or STL liners), the feed, the
 //! rock and bond materials, the engine settings and the output rates.
 //!
 //! ```toml
@@ -10,7 +10,8 @@
 //! css_m = 0.048
 //! throw_m = 0.028          # OSS - CSS
 //! speed_rpm = 290.0        # eccentric speed n_ecc
-//! [chamber]                # built-in coarse chamber, or profile_csv = "liners.csv"
+//! [chamber]                # built-in coarse chamber, or profile_csv = "liners.csv",
+//!                          # or mantle_stl = "mantle.stl" with concave_stl = "concave.stl"
 //! [feed]
 //! mass_rate_kg_s = 16.0
 //! distribution = { kind = "sector", center_deg = 90.0, width_deg = 120.0 }
@@ -29,6 +30,7 @@
 
 use krossa_dem::DemConfig;
 use krossa_fracture::BondMaterial;
+use krossa_geometry::{TriMesh, read_stl};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -90,6 +92,15 @@ pub struct ChamberSpec {
     /// A CSV file of both profiles (`liner,r_m,z_m`), relative to the scenario file.
     #[serde(default)]
     pub profile_csv: Option<PathBuf>,
+    /// The mantle liner as an STL surface (at rest, axis on z, before the height offset
+    /// that sets the CSS), relative to the scenario file; with `concave_stl`, instead of
+    /// `profile_csv` and the coarse chamber. The liners must be axisymmetric: CSS and OSS
+    /// are computed on their envelope profiles.
+    #[serde(default)]
+    pub mantle_stl: Option<PathBuf>,
+    /// The concave liner as an STL surface (fixed), relative to the scenario file.
+    #[serde(default)]
+    pub concave_stl: Option<PathBuf>,
     /// Facets round the axis of each liner.
     #[serde(default = "default_segments")]
     pub segments: usize,
@@ -106,6 +117,8 @@ impl Default for ChamberSpec {
         Self {
             coarse: CoarseChamber::default(),
             profile_csv: None,
+            mantle_stl: None,
+            concave_stl: None,
             segments: default_segments(),
             spider: true,
             spider_width_m: default_spider_width(),
@@ -399,9 +412,43 @@ impl CrusherScenario {
     /// Invalid keys, an unreadable or malformed profile file (naming it and the line).
     pub fn liners(&self, base: &Path) -> Result<Liners> {
         let m = &self.machine;
-        let (mantle, concave) = match &self.chamber.profile_csv {
-            None => self.chamber.coarse.profiles(m.css_m + 0.5 * m.throw_m)?,
-            Some(p) => {
+        let c = &self.chamber;
+        let mut meshes = None;
+        let (mantle, concave) = match (&c.profile_csv, &c.mantle_stl, &c.concave_stl) {
+            (Some(_), Some(_), _) | (Some(_), _, Some(_)) => {
+                return Err(bad_key(
+                    "chamber.profile_csv",
+                    "give either profile_csv or mantle_stl and concave_stl, not both",
+                ));
+            }
+            (None, Some(_), None) => {
+                return Err(bad_key(
+                    "chamber.concave_stl",
+                    "mantle_stl needs concave_stl (both liners from STL)",
+                ));
+            }
+            (None, None, Some(_)) => {
+                return Err(bad_key(
+                    "chamber.mantle_stl",
+                    "concave_stl needs mantle_stl (both liners from STL)",
+                ));
+            }
+            (None, Some(ms), Some(cs)) => {
+                let read = |key: &str, p: &PathBuf, outer: bool| -> Result<(TriMesh, Profile)> {
+                    let path = base.join(p);
+                    let mesh = read_stl(&path)
+                        .map_err(|e| bad_key(key, format!("{}: {e}", path.display())))?;
+                    let profile = Profile::from_liner_mesh(&mesh, outer)
+                        .map_err(|e| bad_key(key, format!("{}: {e}", path.display())))?;
+                    Ok((mesh, profile))
+                };
+                let (mm, mp) = read("chamber.mantle_stl", ms, true)?;
+                let (cm, cp) = read("chamber.concave_stl", cs, false)?;
+                meshes = Some((mm, cm));
+                (mp, cp)
+            }
+            (None, None, None) => self.chamber.coarse.profiles(m.css_m + 0.5 * m.throw_m)?,
+            (Some(p), None, None) => {
                 let path = base.join(p);
                 let text = std::fs::read_to_string(&path).map_err(|e| {
                     bad_key(
@@ -446,6 +493,7 @@ impl CrusherScenario {
             mantle,
             concave,
             pivot_z_m,
+            meshes,
         })
     }
 

@@ -147,8 +147,15 @@ impl RunSink for Recorder {
 /// A short, fast feed scenario: the demo with a 30 kg/s feed into a 60° sector at 90°,
 /// 0.12 s (rigid rocks only: none reaches the chamber yet).
 fn feed_scenario(duration: f64) -> String {
+    for pattern in [
+        "duration_s = 4.0",
+        "mass_rate_kg_s = 4.0",
+        "checkpoint_interval_s = 1.0",
+    ] {
+        assert!(DEMO.contains(pattern), "the demo scenario lost `{pattern}`");
+    }
     DEMO.replace("duration_s = 4.0", &format!("duration_s = {duration}"))
-        .replace("mass_rate_kg_s = 8.0", "mass_rate_kg_s = 30.0")
+        .replace("mass_rate_kg_s = 4.0", "mass_rate_kg_s = 30.0")
         .replace("width_deg = 180.0", "width_deg = 60.0")
         .replace(
             "checkpoint_interval_s = 1.0",
@@ -299,7 +306,7 @@ fn bad_input_names_the_key() {
             "feed.distribution.width_deg",
         ),
         (
-            "mass_rate_kg_s = 8.0",
+            "mass_rate_kg_s = 4.0",
             "mass_rate_kg_s = 5000.0",
             "feed.mass_rate_kg_s",
         ),
@@ -342,4 +349,110 @@ fn bad_input_names_the_key() {
         "{e}"
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// STL liners: the coarse chamber's liners revolved into STL surfaces (144 facets, finer
+/// than the scenario's walls) give the same set-up as the built-in chamber — the height
+/// offset within 0.5 mm, CSS and OSS within 0.5 mm of the configured 48 and 76 mm — and
+/// the walls are the STL surfaces themselves. A box is not axisymmetric (its section's
+/// radius varies by √2 round the axis): refused, naming the key and the file; a missing
+/// file and a lone `mantle_stl` are refused naming their keys.
+#[test]
+fn stl_liners_give_the_same_set_up() {
+    use krossa_crusher::{CoarseChamber, revolve};
+    use krossa_geometry::{TriMesh, stl_bytes};
+    let dir = std::env::temp_dir().join(format!("krossa-crusher-stl-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (mantle, concave) = CoarseChamber::default().profiles(0.062).unwrap();
+    for (name, p) in [("mantle.stl", &mantle), ("concave.stl", &concave)] {
+        let w = revolve(p, 0.0, 144).unwrap();
+        let mesh = TriMesh {
+            vertices: w.vertices().iter().map(|v| v.to_array()).collect(),
+            triangles: w.triangles().to_vec(),
+        };
+        std::fs::write(dir.join(name), stl_bytes(&mesh)).unwrap();
+    }
+    let coarse_line = "coarse = { hopper_height_m = 0.15 }";
+    assert!(DEMO.contains(coarse_line));
+    let text = DEMO.replace(
+        coarse_line,
+        "coarse = { hopper_height_m = 0.15 }\nmantle_stl = \"mantle.stl\"\nconcave_stl = \"concave.stl\"",
+    );
+    let reference = CrusherScenario::from_toml(DEMO)
+        .unwrap()
+        .resolve(Path::new("."))
+        .unwrap();
+    let r = CrusherScenario::from_toml(&text)
+        .unwrap()
+        .resolve(&dir)
+        .unwrap();
+    assert!(
+        (r.offset_z - reference.offset_z).abs() < 5e-4,
+        "{} vs {}",
+        r.offset_z,
+        reference.offset_z
+    );
+    assert!((r.settings.css_m - 0.048).abs() < 5e-4, "{:?}", r.settings);
+    assert!((r.settings.oss_m - 0.076).abs() < 5e-4, "{:?}", r.settings);
+    let c = Crusher::new(r).unwrap();
+    let walls = c.walls().unwrap();
+    assert_eq!(
+        walls[MANTLE].mesh.triangles().len(),
+        revolve(&mantle, 0.0, 144).unwrap().triangles().len()
+    );
+    // A box is not a liner.
+    let b = 0.5;
+    let corners: Vec<[f64; 3]> = (0..8)
+        .map(|k| {
+            [
+                if k & 1 == 0 { -b } else { b },
+                if k & 2 == 0 { -b } else { b },
+                if k & 4 == 0 { 0.6 } else { 1.2 },
+            ]
+        })
+        .collect();
+    let faces = [
+        [0, 2, 1],
+        [1, 2, 3],
+        [4, 5, 6],
+        [5, 7, 6],
+        [0, 1, 4],
+        [1, 5, 4],
+        [2, 6, 3],
+        [3, 6, 7],
+        [0, 4, 2],
+        [2, 4, 6],
+        [1, 3, 5],
+        [3, 7, 5],
+    ];
+    let cube = TriMesh {
+        vertices: corners,
+        triangles: faces.to_vec(),
+    };
+    std::fs::write(dir.join("box.stl"), stl_bytes(&cube)).unwrap();
+    let e = CrusherScenario::from_toml(&text.replace("\"mantle.stl\"", "\"box.stl\""))
+        .unwrap()
+        .resolve(&dir)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("chamber.mantle_stl") && e.contains("box.stl") && e.contains("axisymmetric"),
+        "{e}"
+    );
+    let e = CrusherScenario::from_toml(&text.replace("\"mantle.stl\"", "\"none.stl\""))
+        .unwrap()
+        .resolve(&dir)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("chamber.mantle_stl") && e.contains("none.stl"),
+        "{e}"
+    );
+    let e = CrusherScenario::from_toml(&text.replace("concave_stl = \"concave.stl\"", ""))
+        .unwrap()
+        .resolve(&dir)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("chamber.concave_stl"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
 }

@@ -20,6 +20,6 @@ pub use brazilian::{
 pub use disc::disc_mesh;
 pub use error::{Result, ValidationError};
 pub use study::{
-    CalibrationStep, ConvergenceRow, MESH_LEVELS, Refinement, calibrate_bracketed,
-    calibrate_normal_strength, convergence_rows, run_convergence,
+    CalibrationScaling, CalibrationStep, ConvergenceRow, MESH_LEVELS, Refinement,
+    calibrate_bracketed, calibrate_normal_strength, convergence_rows, run_convergence,
 };

@@ -175,17 +175,56 @@ pub fn calibrate_bracketed(
     )))
 }
 
-/// Calibrates the bond normal strength σ̄ of `cfg` to a target tensile strength within
-/// `tolerance` (relative), in at most `max_runs` Brazilian runs. `first_pa`, when given, is
-/// the strength already measured at the configured σ̄ (that run is then not repeated, but
-/// it counts towards `max_runs`). `on_run(k, σ̄)` is called before run k (for progress).
+/// What a calibration varies besides σ̄.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CalibrationScaling {
+    /// The material's strengths and energies scaled together, at its brittleness: with
+    /// s = σ̄/σ̄₀, the cohesion C scales by s and the fracture energies G_Ic, G_IIc by s²
+    /// (E_b, the friction angle, η and ρ are kept). Every spring's onset and final
+    /// openings then scale by s, so the energy cap governs the same springs as in the
+    /// configured material, and the quasi-static response scales by s (exactly for a
+    /// linear elastic disc; the Hertz platen contacts and inertia make it approximate).
+    /// σ_t(σ̄) is therefore nearly proportional and any target is reachable. The largest
+    /// platen approach is scaled by max(1, s), since the peak's approach scales by s.
+    #[default]
+    Similar,
+    /// σ̄ alone (Table 1's C, G_Ic, G_IIc kept): σ_t saturates once the energy cap governs
+    /// (√(2 G_Ic K / ρ), 10.2 MPa for Table 1), see the README's sweep.
+    NormalStrength,
+}
+
+impl CalibrationScaling {
+    /// `cfg` with its bond normal strength set to `x` and the rest scaled as `self` says.
+    pub fn apply(self, cfg: &BrazilianConfig, x: f64) -> BrazilianConfig {
+        let mut c = cfg.clone();
+        let s = x / cfg.bond.normal_strength_pa;
+        c.bond.normal_strength_pa = x;
+        if self == Self::Similar {
+            c.bond.cohesion_pa = cfg.bond.cohesion_pa * s;
+            c.bond.g_ic_j_m2 = cfg.bond.g_ic_j_m2 * s * s;
+            c.bond.g_iic_j_m2 = cfg.bond.g_iic_j_m2 * s * s;
+            c.max_approach_m = cfg.max_approach_m * s.max(1.0);
+        }
+        c
+    }
+}
+
+/// Calibrates the bond normal strength σ̄ of `cfg` (with what `scaling` varies along) to a
+/// target tensile strength within `tolerance` (relative), in at most `max_runs` Brazilian
+/// runs. `first_pa`, when given, is the strength already measured at the configured σ̄
+/// (that run is then not repeated, but it counts towards `max_runs`). `on_run(k, σ̄, None)`
+/// is called before run k and `on_run(k, σ̄, Some(σ_t))` after it (for progress). The
+/// configuration of the last step is
+/// `scaling.apply(cfg, steps.last().parameter)`.
 pub fn calibrate_normal_strength(
     cfg: &BrazilianConfig,
     target_pa: f64,
     tolerance: f64,
     max_runs: usize,
     first_pa: Option<f64>,
-    mut on_run: impl FnMut(usize, f64),
+    scaling: CalibrationScaling,
+    mut on_run: impl FnMut(usize, f64, Option<f64>),
 ) -> Result<Vec<CalibrationStep>> {
     let mut k = 0;
     calibrate_bracketed(
@@ -194,16 +233,14 @@ pub fn calibrate_normal_strength(
         tolerance,
         max_runs,
         |x| {
-            on_run(k, x);
+            on_run(k, x, None);
+            let sigma = match first_pa {
+                Some(s) if k == 0 => s,
+                _ => run_brazilian(&scaling.apply(cfg, x), |_, _| {})?.tensile_strength_pa,
+            };
+            on_run(k, x, Some(sigma));
             k += 1;
-            if k == 1
-                && let Some(s) = first_pa
-            {
-                return Ok(s);
-            }
-            let mut c = cfg.clone();
-            c.bond.normal_strength_pa = x;
-            Ok(run_brazilian(&c, |_, _| {})?.tensile_strength_pa)
+            Ok(sigma)
         },
     )
 }

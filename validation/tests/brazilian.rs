@@ -1,6 +1,8 @@
 //! Brazilian disc runs on a small disc (fast enough for the test suite), and bad input.
 
-use krossa_validation::{BrazilianConfig, ValidationError, run_brazilian};
+use krossa_validation::{
+    BrazilianConfig, CalibrationScaling, ValidationError, calibrate_normal_strength, run_brazilian,
+};
 
 /// A 72-element disc (rings 2, layers 1) with a weak bond (σ̄ = 1 MPa, C = 5 MPa) so the
 /// peak comes early, platens at 1 m/s: the force rises from near zero (no impact), peaks
@@ -139,4 +141,34 @@ fn strength_is_monotone_in_the_bond_strength() {
         }
         last = r.tensile_strength_pa;
     }
+}
+
+/// The calibration reaches a target above the σ̄-alone plateau (7.25 MPa on this disc):
+/// on the coarse 576-element disc, `Similar` scaling (C × s, G_Ic and G_IIc × s²) brings
+/// σ_t to 10 MPa within 2 % in at most 4 runs, from Table 1's σ̄ = 6 MPa (σ_t 5.06 MPa
+/// there). Measured (dev profile, 2026-12-16): passes in 55 s on the loaded machine.
+#[test]
+fn similar_scaling_calibrates_past_the_plateau() {
+    let cfg = BrazilianConfig {
+        rings: 4,
+        layers: 2,
+        ..Default::default()
+    };
+    let steps = calibrate_normal_strength(
+        &cfg,
+        10e6,
+        0.02,
+        4,
+        None,
+        CalibrationScaling::Similar,
+        |_, _, _| {},
+    )
+    .unwrap();
+    let last = steps.last().unwrap();
+    assert!(last.relative_error.abs() <= 0.02, "{steps:?}");
+    assert!(steps.len() <= 4, "{steps:?}");
+    let c = CalibrationScaling::Similar.apply(&cfg, last.parameter);
+    let s = last.parameter / 6e6;
+    assert!((c.bond.g_ic_j_m2 - 200.0 * s * s).abs() < 1e-9 * c.bond.g_ic_j_m2);
+    assert!((c.bond.cohesion_pa - cfg.bond.cohesion_pa * s).abs() < 1e-6);
 }

@@ -8,8 +8,9 @@ use crate::plot::{LinePlot, PALETTE, PolygonMap, Series, render};
 use crate::progress::Progress;
 use anyhow::{Context, Result, bail};
 use krossa_validation::{
-    BrazilianConfig, BrazilianResult, ConvergenceRow, FailureCensus, Refinement,
-    brazilian_stable_time_step_s, calibrate_normal_strength, run_brazilian, run_convergence,
+    BrazilianConfig, BrazilianResult, CalibrationScaling, ConvergenceRow, FailureCensus,
+    Refinement, brazilian_stable_time_step_s, calibrate_normal_strength, run_brazilian,
+    run_convergence,
 };
 use plotters::style::RGBColor;
 use std::fmt::Write as _;
@@ -24,6 +25,16 @@ pub enum ConvergenceArg {
     Mesh,
     /// Platen speed 1, ½, ¼ × the configured speed.
     Speed,
+}
+
+/// What the calibration varies besides the bond normal strength σ̄.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum ScalingArg {
+    /// C × s and G_Ic, G_IIc × s² with s = σ̄/σ̄₀: the material's brittleness is kept, so
+    /// any target is reachable (σ_t nearly proportional to σ̄).
+    Similar,
+    /// σ̄ alone: σ_t saturates where the energy cap governs (7.25 MPa on the coarse disc).
+    NormalStrength,
 }
 
 /// Arguments of `krossa brazilian`.
@@ -42,6 +53,9 @@ pub struct BrazilianArgs {
     /// Most Brazilian runs a calibration may take (the first run included).
     #[arg(long, default_value_t = 8)]
     pub max_runs: usize,
+    /// What the calibration varies along with σ̄.
+    #[arg(long, value_enum, default_value = "similar")]
+    pub calibrate_scaling: ScalingArg,
     /// Measured curve(s) to overlay: CSV with columns `displacement_m,force_n` (`#` lines
     /// are comments); may be given several times.
     #[arg(long)]
@@ -458,21 +472,33 @@ pub fn run(args: &BrazilianArgs) -> Result<()> {
     if let Some(target) = args.calibrate_to_pa {
         // The run above is the calibration's first point.
         let first = r.tensile_strength_pa;
+        let scaling = match args.calibrate_scaling {
+            ScalingArg::Similar => CalibrationScaling::Similar,
+            ScalingArg::NormalStrength => CalibrationScaling::NormalStrength,
+        };
         let steps = calibrate_normal_strength(
             &cfg,
             target,
             args.tolerance,
             args.max_runs,
             Some(first),
-            |k, x| {
-                if k > 0 {
-                    eprintln!(
-                        "calibration run {}/{} at most: normal strength {:.4} MPa",
-                        k + 1,
-                        args.max_runs,
-                        x * 1e-6
-                    );
-                }
+            scaling,
+            |k, x, result| match result {
+                None if k > 0 => eprintln!(
+                    "calibration run {}/{} at most: normal strength {:.4} MPa",
+                    k + 1,
+                    args.max_runs,
+                    x * 1e-6
+                ),
+                Some(sigma) if k > 0 => eprintln!(
+                    "calibration run {}: normal strength {:.4} MPa -> tensile strength {:.4} MPa \
+                     ({:+.2}% of the target)",
+                    k + 1,
+                    x * 1e-6,
+                    sigma * 1e-6,
+                    100.0 * (sigma - target) / target
+                ),
+                _ => {}
             },
         )?;
         let mut csv =
@@ -490,8 +516,40 @@ pub fn run(args: &BrazilianArgs) -> Result<()> {
                 100.0 * s.relative_error
             );
         }
+        // The calibrated test as a configuration `--config` reads back (and whose `[bond]`
+        // table a DEM or crusher scenario takes).
+        let last = steps
+            .last()
+            .map_or(cfg.bond.normal_strength_pa, |s| s.parameter);
+        let calibrated = scaling.apply(&cfg, last);
+        let b = &calibrated.bond;
+        println!(
+            "calibrated bond ({scaling:?} scaling): normal strength {:.4} MPa, cohesion {:.4} MPa, \
+             G_Ic {:.2} J/m2, G_IIc {:.2} J/m2 -> calibrated.toml",
+            b.normal_strength_pa * 1e-6,
+            b.cohesion_pa * 1e-6,
+            b.g_ic_j_m2,
+            b.g_iic_j_m2
+        );
+        let toml_text = toml::to_string_pretty(&calibrated)
+            .context("cannot write the calibrated configuration as TOML")?;
+        out.add(
+            "calibrated.toml",
+            format!(
+                "# krossa brazilian --calibrate-to-pa {target:e} ({scaling:?} scaling): \
+                 sigma_t {:.4e} Pa\n{toml_text}",
+                steps.last().map_or(f64::NAN, |s| s.tensile_strength_pa)
+            ),
+        )?;
         out.add("calibration.csv", csv)?;
-        out.add_json("calibration.json", &steps)?;
+        out.add_json(
+            "calibration.json",
+            &serde_json::json!({
+                "scaling": scaling,
+                "steps": steps,
+                "bond": &calibrated.bond,
+            }),
+        )?;
     }
     if let Some(kind) = args.convergence {
         let levels = match kind {

@@ -52,8 +52,8 @@ pub enum CrusherCommand {
     /// Compare two finished runs: table (Markdown, JSON) and Figures 9-11, power, hold-up,
     /// product PSD and wear plots.
     Compare(super::crusher_compare::CompareArgs),
-    /// Run both built-in demos (one-sided 16 kg/s, even 32 kg/s, scaled to run on a
-    /// laptop) and compare them.
+    /// Run both built-in demos (the paper's one-sided 16 kg/s and even 32 kg/s feeds, scaled
+    /// to 4 and 8 kg/s among other things to run on two cores) and compare them.
     Demo {
         /// Output directory (`half-feed/`, `full-feed/`, `compare.md`).
         #[arg(long, default_value = "out/crusher-demo")]
