@@ -1,8 +1,10 @@
 //! σ̄ → σ_t sweep of the Brazilian test (the monotonicity study of the README):
 //! `cargo run --release -p krossa-validation --example sweep -- [rings layers speed_m_s] [σ̄ MPa ...]`.
 //! Prints one line per run: σ̄, σ_t, the peak's approach, onsets by cause, split, time.
+//! With `SWEEP_SCALING=similar` in the environment, C, G_Ic and G_IIc scale with σ̄ as in
+//! the calibration's `Similar` scaling (from Table 1 at σ̄ = 6 MPa).
 
-use krossa_validation::{BrazilianConfig, run_brazilian};
+use krossa_validation::{BrazilianConfig, CalibrationScaling, run_brazilian};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<f64> = std::env::args()
@@ -28,7 +30,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             platen_speed_m_s: speed,
             ..Default::default()
         };
-        cfg.bond.normal_strength_pa = s * 1e6;
+        let cfg = if std::env::var("SWEEP_SCALING").as_deref() == Ok("similar") {
+            CalibrationScaling::Similar.apply(&cfg, s * 1e6)
+        } else {
+            cfg.bond.normal_strength_pa = s * 1e6;
+            cfg
+        };
         let r = run_brazilian(&cfg, |_, _| {})?;
         println!(
             "{s},{:.4},{:.3},{},{},{},{},{:?},{},{:.2e},{},{:.1}",

@@ -16,10 +16,17 @@
 //! kinetic energy to the elastic energy in the bonds (quasi-static when ≪ 1).
 //!
 //! **Peak = failure.** The peak is the largest force up to the disc's failure: the first
-//! sample where, with bonds broken, the force falls below `failure_drop_fraction` (75 %)
+//! sample where, with bonds broken, the force falls below `failure_drop_fraction` (90 %)
 //! of the peak so far. From then on the peak is frozen: fragments pinched between the
 //! platens later give short force spikes (stiff rock-on-steel Hertz contacts) that can
-//! exceed it and are not the disc's strength (`max_force_n` reports the largest).
+//! exceed it and are not the disc's strength (`max_force_n` reports the largest). Why
+//! 90 % and not a deeper drop: on a stronger disc the first failure can leave a plateau
+//! of crushed platen zones at 85–95 % of the peak, on which such spikes rise above the
+//! peak (coarse disc, σ̄ = 9 MPa with C and G_c scaled: linear to 15.4 kN, a drop to
+//! 13.3 kN, then spikes to 18.1 kN with kinetic/elastic energy 0.5; a 75 % rule took the
+//! spike, 9.20 MPa, the 90 % rule takes the failure, 7.83 MPa, at kinetic/elastic 1e-3).
+//! The rising part of the curve is smooth to well under 1 % per sample, so 90 % does not
+//! stop on noise.
 //!
 //! **Failure census** ([`FailureCensus`]): at the peak, at the failure sample, and at the
 //! end, the node springs that have reached
@@ -116,7 +123,7 @@ impl Default for BrazilianConfig {
             time_step_fraction: 0.8,
             time_step_s: None,
             sample_every_steps: 20,
-            failure_drop_fraction: 0.75,
+            failure_drop_fraction: 0.9,
             stop_fraction: 0.3,
             split_fraction: 0.3,
             max_approach_m: 8e-3,

@@ -2,7 +2,10 @@
 //!
 //! Checks of the whole model against laboratory tests: the Brazilian disc test
 //! ([`run_brazilian`]), calibration of a bond parameter to a target tensile strength
-//! ([`calibrate_bracketed`]: bracketing, then Illinois) and time-step / mesh convergence tables ([`run_convergence`]).
+//! ([`calibrate_normal_strength`]: by default σ̄ with C and the fracture energies scaled
+//! along, searched by [`calibrate_proportional`]; σ̄ alone by [`calibrate_bracketed`]:
+//! bracketing, then Illinois) and time-step, mesh and platen-speed convergence tables
+//! ([`run_convergence`]).
 //!
 //! **Invariant:** every study is a sequence of full, deterministic runs of the CPU engine;
 //! nothing is fitted or interpolated between runs.
@@ -21,5 +24,6 @@ pub use disc::disc_mesh;
 pub use error::{Result, ValidationError};
 pub use study::{
     CalibrationScaling, CalibrationStep, ConvergenceRow, MESH_LEVELS, Refinement,
-    calibrate_bracketed, calibrate_normal_strength, convergence_rows, run_convergence,
+    calibrate_bracketed, calibrate_normal_strength, calibrate_proportional, convergence_rows,
+    run_convergence,
 };

@@ -1,7 +1,19 @@
 //! Calibration of a bond parameter to a target tensile strength, and convergence tables.
 //!
-//! **Calibration** ([`calibrate_bracketed`]): the measured strength σ_t(x) of a parameter x
-//! (by default the bond normal strength σ̄) is non-decreasing but not smooth (bonds break in
+//! **Calibration, similar scaling** (the default, [`CalibrationScaling::Similar`] and
+//! [`calibrate_proportional`]): σ̄ is varied with C ∝ σ̄ and G_Ic, G_IIc ∝ σ̄², so the
+//! cohesive law keeps its shape (δ_f/δ_0 and the energy cap's reach fixed) and σ_t is
+//! nearly proportional to σ̄ with no plateau. It is not exactly proportional: compression
+//! between elements that share an edge or a vertex (not bonded) is carried by Hertz
+//! contacts, which are not linear. Measured on the coarse 576-element disc at 1 m/s
+//! (`SWEEP_SCALING=similar cargo run --release -p krossa-validation --example sweep --
+//! 4 2 1.0 6 9 9.6 9.65 9.7 9.75 9.8 12`): σ_t/s = 5.06, 5.22, 5.32 and 5.44 MPa at
+//! s = 1, 1.5, 1.6 and 2, and smooth in between (8.507, 8.562, 8.620, 8.678, 8.733 MPa
+//! for σ̄ = 9.6 to 9.8 MPa in steps of 0.05). The search estimates the ratio σ_t/σ̄ from
+//! the runs near the target, which also averages any scatter a finer disc shows.
+//!
+//! **Calibration, σ̄ alone** ([`calibrate_bracketed`]): the measured strength σ_t(x) of a
+//! parameter x is non-decreasing but not smooth (bonds break in
 //! discrete events) and saturates where the energy cap governs. So the search first
 //! *brackets* the target — from the start x_0, the proportional guess
 //! `x_1 = x_0 σ_target / σ_t(x_0)` (its factor clamped to [1/4, 4]) and further
@@ -227,22 +239,108 @@ pub fn calibrate_normal_strength(
     mut on_run: impl FnMut(usize, f64, Option<f64>),
 ) -> Result<Vec<CalibrationStep>> {
     let mut k = 0;
-    calibrate_bracketed(
-        target_pa,
-        cfg.bond.normal_strength_pa,
-        tolerance,
-        max_runs,
-        |x| {
-            on_run(k, x, None);
-            let sigma = match first_pa {
-                Some(s) if k == 0 => s,
-                _ => run_brazilian(&scaling.apply(cfg, x), |_, _| {})?.tensile_strength_pa,
-            };
-            on_run(k, x, Some(sigma));
-            k += 1;
-            Ok(sigma)
-        },
-    )
+    let start = cfg.bond.normal_strength_pa;
+    let strength = |x: f64| {
+        on_run(k, x, None);
+        let sigma = match first_pa {
+            Some(s) if k == 0 => s,
+            _ => run_brazilian(&scaling.apply(cfg, x), |_, _| {})?.tensile_strength_pa,
+        };
+        on_run(k, x, Some(sigma));
+        k += 1;
+        Ok(sigma)
+    };
+    match scaling {
+        CalibrationScaling::Similar => {
+            calibrate_proportional(target_pa, start, tolerance, max_runs, strength)
+        }
+        CalibrationScaling::NormalStrength => {
+            calibrate_bracketed(target_pa, start, tolerance, max_runs, strength)
+        }
+    }
+}
+
+/// Calibration of a parameter x whose strength is nearly proportional to it (the
+/// [`CalibrationScaling::Similar`] family): x_{k+1} = σ_target / r, where r = σ_t/x of the
+/// run so far nearest the target (a local proportional model), its factor on x_k clamped
+/// to [1/4, 4]. For σ_t ∝ x^p each step shrinks the error by about |1 − p| (p ≈ 1.1 on the
+/// discs measured), and a proposal that repeats a tried x is moved by 0.5 % so that
+/// every run is a new evaluation. Returns every evaluation; the last meets the tolerance.
+///
+/// # Errors
+/// As [`calibrate_bracketed`]; [`ValidationError::NoResult`] after `max_runs` runs, with
+/// every run and the scatter of σ_t/x about r̂.
+pub fn calibrate_proportional(
+    target_pa: f64,
+    start: f64,
+    tolerance: f64,
+    max_runs: usize,
+    mut strength: impl FnMut(f64) -> Result<f64>,
+) -> Result<Vec<CalibrationStep>> {
+    if !(target_pa.is_finite() && target_pa > 0.0) {
+        return Err(ValidationError::InvalidParameter {
+            key: "calibrate_to_pa",
+            value: target_pa,
+            expected: "a finite tensile strength > 0".into(),
+        });
+    }
+    if !(start.is_finite() && start > 0.0) {
+        return Err(ValidationError::InvalidParameter {
+            key: "start",
+            value: start,
+            expected: "a finite parameter value > 0".into(),
+        });
+    }
+    let mut steps: Vec<CalibrationStep> = Vec::new();
+    let mut x = start;
+    while steps.len() < max_runs {
+        let sigma = strength(x)?;
+        let step = CalibrationStep {
+            parameter: x,
+            tensile_strength_pa: sigma,
+            relative_error: (sigma - target_pa) / target_pa,
+        };
+        steps.push(step);
+        if step.relative_error.abs() <= tolerance {
+            return Ok(steps);
+        }
+        if !(sigma > 0.0) {
+            return Err(ValidationError::NoResult(format!(
+                "calibration to {target_pa:.4e} Pa: no strength measured at {x:.4e}"
+            )));
+        }
+        // The local proportional model σ_t = r x of the run nearest the target.
+        let nearest = steps
+            .iter()
+            .min_by(|a, b| a.relative_error.abs().total_cmp(&b.relative_error.abs()))
+            .unwrap_or(&step);
+        let ratio = nearest.tensile_strength_pa / nearest.parameter;
+        let mut next = x * (target_pa / ratio / x).clamp(0.25, 4.0);
+        let mut nudge = 0;
+        while steps
+            .iter()
+            .any(|s| (s.parameter - next).abs() <= 1e-4 * next)
+        {
+            nudge += 1;
+            next *= if nudge % 2 == 1 { 1.005 } else { 0.995 };
+        }
+        x = next;
+    }
+    let ratios: Vec<f64> = steps
+        .iter()
+        .map(|s| s.tensile_strength_pa / s.parameter)
+        .collect();
+    let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
+    let spread = ratios
+        .iter()
+        .map(|r| (r / mean - 1.0).abs())
+        .fold(0.0, f64::max);
+    Err(ValidationError::NoResult(format!(
+        "calibration to {target_pa:.4e} Pa did not reach {tolerance} in {max_runs} runs; \
+         sigma_t/parameter scatters by up to {:.1} % about its mean: {}",
+        100.0 * spread,
+        bracket_text(&steps)
+    )))
 }
 
 /// One row of a convergence table.
@@ -378,6 +476,26 @@ mod tests {
             text.contains("saturated") && text.contains("1.2000e7"),
             "{text}"
         );
+    }
+
+    /// A proportional law with a deterministic ±4 % scatter that changes within 1 % of x
+    /// (the shape measured for σ_t under similar scaling): targets 4, 8 and 12 MPa are
+    /// met within 2 % in at most 8 runs from σ̄ = 6 MPa; a tolerance below the scatter
+    /// fails with an error that reports it.
+    #[test]
+    fn proportional_search_averages_the_scatter() {
+        let law = |x: f64| Ok(0.85 * x * (1.0 + 0.04 * (x * 1.7e-5).sin()));
+        for target in [4e6, 8e6, 12e6] {
+            let steps = calibrate_proportional(target, 6e6, 0.02, 8, law).unwrap();
+            assert!(
+                steps.last().unwrap().relative_error.abs() <= 0.02,
+                "{steps:?}"
+            );
+            assert!(steps.len() <= 8, "{steps:?}");
+        }
+        let err = calibrate_proportional(8e6, 6e6, 0.001, 3, law).unwrap_err();
+        assert!(err.to_string().contains("scatters"), "{err}");
+        assert!(calibrate_proportional(f64::NAN, 6e6, 0.01, 8, law).is_err());
     }
 
     /// Relative errors against the last (finest) run.
