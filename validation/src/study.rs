@@ -260,16 +260,25 @@ pub fn calibrate_normal_strength(
     }
 }
 
+/// Largest factor between the configured parameter and any a proportional calibration
+/// tries (a target 16× the configured strength needs a disc loaded 16× further).
+pub const PROPORTIONAL_RANGE: f64 = 16.0;
+
 /// Calibration of a parameter x whose strength is nearly proportional to it (the
-/// [`CalibrationScaling::Similar`] family): x_{k+1} = σ_target / r, where r = σ_t/x of the
-/// run so far nearest the target (a local proportional model), its factor on x_k clamped
-/// to [1/4, 4]. For σ_t ∝ x^p each step shrinks the error by about |1 − p| (p ≈ 1.1 on the
-/// discs measured), and a proposal that repeats a tried x is moved by 0.5 % so that
-/// every run is a new evaluation. Returns every evaluation; the last meets the tolerance.
+/// [`CalibrationScaling::Similar`] family). Until the target is bracketed, x_{k+1} =
+/// σ_target / r with r = σ_t/x of the run so far nearest the target (a local proportional
+/// model; its factor on x_k clamped to [1/4, 4]; for σ_t ∝ x^p a step shrinks the error by
+/// about |1 − p|, p ≈ 1.1 on the discs measured). Once runs lie on both sides, a secant
+/// step inside the tightest bracket, kept 10 % of its width off the ends: σ_t(x) is
+/// non-decreasing but can rise in steps (on the default disc 7.56 → 8.20 MPa between
+/// σ̄ = 9.68 and 9.92 MPa), which this closes in on. A proposal that repeats a tried x is
+/// moved by 0.5 %. Returns every evaluation; the last meets the tolerance.
 ///
 /// # Errors
-/// As [`calibrate_bracketed`]; [`ValidationError::NoResult`] after `max_runs` runs, with
-/// every run and the scatter of σ_t/x about r̂.
+/// As [`calibrate_bracketed`]; [`ValidationError::OutOfReach`] when the target needs a
+/// parameter more than [`PROPORTIONAL_RANGE`] times from `start`;
+/// [`ValidationError::NoResult`] after `max_runs` runs, with every run and the scatter of
+/// σ_t/x about its mean.
 pub fn calibrate_proportional(
     target_pa: f64,
     start: f64,
@@ -309,13 +318,47 @@ pub fn calibrate_proportional(
                 "calibration to {target_pa:.4e} Pa: no strength measured at {x:.4e}"
             )));
         }
-        // The local proportional model σ_t = r x of the run nearest the target.
-        let nearest = steps
+        // Once runs lie on both sides of the target: a secant step inside the tightest
+        // bracket (σ_t is non-decreasing in x), kept 10 % of the bracket off its ends so
+        // that a steep step in σ_t(x) is closed in. Before: the local proportional model
+        // σ_t = r x of the run nearest the target.
+        let below = steps
             .iter()
-            .min_by(|a, b| a.relative_error.abs().total_cmp(&b.relative_error.abs()))
-            .unwrap_or(&step);
-        let ratio = nearest.tensile_strength_pa / nearest.parameter;
-        let mut next = x * (target_pa / ratio / x).clamp(0.25, 4.0);
+            .filter(|s| s.relative_error < 0.0)
+            .max_by(|a, b| a.parameter.total_cmp(&b.parameter));
+        let above = steps
+            .iter()
+            .filter(|s| s.relative_error > 0.0)
+            .min_by(|a, b| a.parameter.total_cmp(&b.parameter));
+        let mut next = match (below, above) {
+            (Some(a), Some(b)) if a.parameter < b.parameter => {
+                let (fa, fb) = (
+                    a.tensile_strength_pa - target_pa,
+                    b.tensile_strength_pa - target_pa,
+                );
+                let secant = a.parameter - fa * (b.parameter - a.parameter) / (fb - fa);
+                let margin = 0.1 * (b.parameter - a.parameter);
+                secant.clamp(a.parameter + margin, b.parameter - margin)
+            }
+            _ => {
+                let nearest = steps
+                    .iter()
+                    .min_by(|a, b| a.relative_error.abs().total_cmp(&b.relative_error.abs()))
+                    .unwrap_or(&step);
+                let ratio = nearest.tensile_strength_pa / nearest.parameter;
+                x * (target_pa / ratio / x).clamp(0.25, 4.0)
+            }
+        };
+        if !(start / PROPORTIONAL_RANGE..=start * PROPORTIONAL_RANGE).contains(&next) {
+            return Err(ValidationError::OutOfReach {
+                target_pa,
+                found: format!(
+                    "it needs a parameter near {next:.4e}, beyond {PROPORTIONAL_RANGE}x the \
+                     configured {start:.4e} (runs: {})",
+                    bracket_text(&steps)
+                ),
+            });
+        }
         let mut nudge = 0;
         while steps
             .iter()
@@ -493,6 +536,15 @@ mod tests {
             );
             assert!(steps.len() <= 8, "{steps:?}");
         }
+        // A steep step in σ_t (as on the default disc): closed in by the bracket.
+        let step = |x: f64| Ok(0.8 * x + if x > 9.7e6 { 0.3e6 } else { 0.0 });
+        let steps = calibrate_proportional(8e6, 6e6, 0.015, 8, step).unwrap();
+        assert!(steps.len() <= 8, "{steps:?}");
+        let err = calibrate_proportional(1e9, 6e6, 0.02, 8, law).unwrap_err();
+        assert!(
+            matches!(err, ValidationError::OutOfReach { .. }) && err.to_string().contains("16x"),
+            "{err}"
+        );
         let err = calibrate_proportional(8e6, 6e6, 0.001, 3, law).unwrap_err();
         assert!(err.to_string().contains("scatters"), "{err}");
         assert!(calibrate_proportional(f64::NAN, 6e6, 0.01, 8, law).is_err());

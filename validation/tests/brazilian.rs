@@ -172,3 +172,14 @@ fn similar_scaling_calibrates_past_the_plateau() {
     assert!((c.bond.g_ic_j_m2 - 200.0 * s * s).abs() < 1e-9 * c.bond.g_ic_j_m2);
     assert!((c.bond.cohesion_pa - cfg.bond.cohesion_pa * s).abs() < 1e-6);
 }
+
+/// The calibrated configuration the CLI writes (`calibrated.toml`) reads back equal:
+/// a similar-scaled configuration survives TOML, the unset time step included.
+#[test]
+fn calibrated_configuration_round_trips_through_toml() {
+    let cfg = CalibrationScaling::Similar.apply(&BrazilianConfig::default(), 9.3e6);
+    let text = toml::to_string_pretty(&cfg).unwrap();
+    let back: BrazilianConfig = toml::from_str(&text).unwrap();
+    assert_eq!(back, cfg);
+    back.validate().unwrap();
+}
