@@ -1,7 +1,10 @@
-//! The backend seam: a backend advances a [`World`] by a number of steps. The CPU backend
-//! (rayon) is the reference; the GPU backend (wgpu, a later issue) implements the same
-//! trait, keeps the state on the device between calls, and reads back only at the end of
-//! each `advance` (sampling boundaries), using the same laws from `krossa-contact`.
+//! The backend seam: a backend advances a [`World`] by a number of steps, and
+//! [`Backend::advance`] is the only way a world is stepped. The world holds the state a
+//! checkpoint needs; a backend owns what it derives from it to step (the CPU backend's
+//! [`crate::CpuBackend`] its posed cores, gather lists, pair caches and scratch). The CPU
+//! backend (rayon) is the reference; the GPU backend (wgpu, a later issue) implements the
+//! same trait, keeps the state on the device between calls, and reads back only at the
+//! end of each `advance` (sampling boundaries), using the same laws from `krossa-contact`.
 
 use crate::{DemError, World};
 
@@ -10,53 +13,34 @@ pub trait Backend {
     /// Short name for reports ("cpu", "gpu").
     fn name(&self) -> &str;
     /// Advances `world` by `steps` time steps; the world's state is current on return.
+    /// The world may have been changed since the last call (bodies added, a checkpoint
+    /// restored) or be another world: a backend re-derives what it keeps whenever the
+    /// world is not as it left it.
     ///
     /// # Errors
     /// Whatever the step reports (non-finite state, ...).
     fn advance(&mut self, world: &mut World, steps: u64) -> Result<(), DemError>;
+    /// Wall-clock time per phase of the steps taken since the backend was made or
+    /// [`Backend::reset_phase_times`].
+    fn phase_times(&self) -> PhaseTimes;
+    /// Resets the phase timers.
+    fn reset_phase_times(&mut self);
 }
 
-/// The CPU reference backend: a rayon pool of a fixed size. Results are bit-identical for
-/// any thread count (fixed work chunks, reduction in pair order).
-pub struct CpuBackend {
-    pool: rayon::ThreadPool,
-    threads: usize,
-}
-
-impl CpuBackend {
-    /// A backend with `threads` worker threads (0: rayon's default, the number of cores).
-    ///
-    /// # Errors
-    /// [`DemError::InvalidConfig`] if the pool cannot be created.
-    pub fn new(threads: usize) -> Result<Self, DemError> {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .map_err(|e| DemError::InvalidConfig(format!("thread pool: {e}")))?;
-        let threads = pool.current_num_threads();
-        Ok(Self { pool, threads })
-    }
-
-    /// Worker threads in the pool.
-    pub fn threads(&self) -> usize {
-        self.threads
-    }
-}
-
-impl Backend for CpuBackend {
-    fn name(&self) -> &str {
-        "cpu"
-    }
-
-    fn advance(&mut self, world: &mut World, steps: u64) -> Result<(), DemError> {
-        // One hand-over to the pool for all the steps (the step's parallel loops then
-        // run on its workers without a cross-thread wake-up per loop).
-        let pool = &self.pool;
-        pool.install(|| {
-            for _ in 0..steps {
-                world.step(pool)?;
-            }
-            Ok(())
-        })
-    }
+/// Wall-clock time spent in each phase of the step (not part of the state: timings are
+/// not deterministic).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PhaseTimes {
+    /// Kicks, drift, NaN/domain checks, angular velocities (s).
+    pub integrate_s: f64,
+    /// Verlet check and broad-phase rebuilds (s).
+    pub broad_phase_s: f64,
+    /// Body-body narrow phase and laws (s).
+    pub body_contacts_s: f64,
+    /// Body-wall narrow phase and laws (s).
+    pub wall_contacts_s: f64,
+    /// Sequential reduction of pair forces and histories (s).
+    pub reduce_s: f64,
+    /// Steps timed.
+    pub steps: u64,
 }

@@ -1,6 +1,15 @@
 //! krossa-dem: the DEM engine for dilated polyhedra — world state, integrator, kinematic
 //! walls, the CPU backend, VTK/CSV output and checkpoints.
 //!
+//! The seam: a [`World`] holds the settings, the walls and the state a checkpoint needs
+//! ([`WorldState`]); a [`Backend`] steps it, and [`Backend::advance`] is the only way a
+//! world is stepped (the run driver, validation, the CLI, benches and tests alike). What
+//! a backend derives to take a step (posed walls and cores, per-body gather lists,
+//! narrow-phase pair caches, chunk outputs, scratch, the angular velocities, phase
+//! timers) is the backend's: [`CpuBackend`], the reference, owns it in its `cpu` module
+//! and re-derives it whenever the world was changed outside its steps or is another
+//! world.
+//!
 //! Each element and each rigid rock is a rigid body (centre of mass x, velocity v,
 //! orientation q, body-frame angular momentum L_b, principal inertia I) whose core is a
 //! [`krossa_contact::ConvexShape`] dilated by r. One step (velocity Verlet):
@@ -15,7 +24,7 @@
 //!    those whose dilated cores are within the skin (the narrow phase with radii grown by
 //!    half the skin), so each step only visits near pairs;
 //! 4. every core is posed in the world frame once ([`krossa_contact::PosedCores`], parallel
-//!    over chunks of bodies); contact forces from `krossa-contact` (parallel over fixed
+//!    over chunks of bodies, in the backend); contact forces from `krossa-contact` (parallel over fixed
 //!    chunks of pairs, gathered per body in pair order), then the
 //!    face-bond forces of `krossa-fracture` ([`World::add_bonded_rock`]): bonded element
 //!    pairs have no contact; a pair whose face bond broke enters the contact pair list at
@@ -54,8 +63,14 @@
 //!
 //! **Invariant:** a checkpoint holds the whole dynamic state (including contact histories,
 //! the pair lists and their Verlet reference, the sample sums and the wear record) and no
-//! derived data (cores once each as the input they are rebuilt from; no caches), so
+//! derived data (cores once each as the input they are rebuilt from, referred to by
+//! index; none of a backend's posed cores, gather lists, caches or scratch), so
 //! restore → continue is bit-identical to the uninterrupted run; reading one never panics.
+//!
+//! **Invariant:** a world is stepped only by [`Backend::advance`]; changes between calls
+//! (adding, breaking, removing bodies; [`World::set_velocity`]; a restore) are settled in
+//! the world's state before the call returns (new bodies' pair lists and forces by the CPU
+//! reference code), so any backend can take the world from there.
 //!
 //! **Invariant:** the driver's events depend only on the schedule and the step: a run
 //! resumed from any of its checkpoints continues the uninterrupted run's samples, frames
@@ -73,6 +88,7 @@
 mod backend;
 mod body;
 mod checkpoint;
+mod cpu;
 mod driver;
 mod integrate;
 mod output;
@@ -82,11 +98,12 @@ pub mod scenes;
 mod wall;
 mod world;
 
-pub use backend::{Backend, CpuBackend};
+pub use backend::{Backend, PhaseTimes};
 pub use body::BodyInit;
 pub use checkpoint::{
     CHECKPOINT_FORMAT_VERSION, CHECKPOINT_HEADER_LEN, CHECKPOINT_MAGIC, CheckpointHeader, fnv1a64,
 };
+pub use cpu::CpuBackend;
 pub use driver::{RunDriver, RunOutcome, RunReport, RunSink, Schedule};
 pub use integrate::{angular_velocity, free_rotation, kick, rotational_energy};
 pub use output::{VtuEncoding, WallSeries, bodies_vtu, pvd_collection, wall_vtu};
@@ -95,7 +112,7 @@ pub use scenario::{
     ShapeKind, WallSpec, build_world, feed_bodies, generated_rock_body, random_rotation, rock_body,
 };
 pub use wall::{Wall, WallMotion, WallPlacement, WallWear};
-pub use world::{Bodies, DemConfig, Events, PhaseTimes, RockRecord, WallLoad, World, WorldState};
+pub use world::{Bodies, DemConfig, Events, RockRecord, WallLoad, World, WorldState};
 
 /// Errors of the DEM engine.
 #[derive(Debug, thiserror::Error)]

@@ -308,8 +308,8 @@ pub fn wall_vtu(
     triangle_force_n: &[DVec3],
     encoding: VtuEncoding,
 ) -> Vec<u8> {
-    let posed = &world.posed_walls()[w];
     let mesh = &world.walls()[w].mesh;
+    let posed = world.posed_wall(w).unwrap_or_default();
     let tris = mesh.triangles();
     let mut out = VtuWriter::new(encoding, posed.vertices.len(), tris.len());
     out.tag("<Points>");

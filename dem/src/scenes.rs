@@ -157,7 +157,7 @@ pub fn measure(
     backend: &mut dyn crate::Backend,
     steps: u64,
 ) -> Result<Throughput, DemError> {
-    world.reset_phase_times();
+    backend.reset_phase_times();
     let t = std::time::Instant::now();
     backend.advance(world, steps)?;
     let seconds = t.elapsed().as_secs_f64();
@@ -167,7 +167,7 @@ pub fn measure(
         steps,
         seconds,
         element_steps_per_s: bodies as f64 * steps as f64 / seconds,
-        phases: world.phase_times(),
+        phases: backend.phase_times(),
         contacts: world.contact_counts(),
     })
 }

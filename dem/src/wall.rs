@@ -2,7 +2,7 @@
 //! reference point about which its moment is summed.
 
 use glam::{DQuat, DVec3};
-use krossa_contact::{RigidMotion, WallMesh};
+use krossa_contact::{PosedWall, RigidMotion, WallMesh};
 use serde::{Deserialize, Serialize};
 
 /// Prescribed rigid motion of a wall. The mesh is given at t = 0 in world coordinates;
@@ -239,6 +239,13 @@ impl Wall {
                 angular_velocity: omega,
             },
         }
+    }
+
+    /// Places the mesh at time t into `out` (world vertices, normals and edge directions:
+    /// the same posed wall for the same t, bit for bit).
+    pub fn pose_at(&self, t: f64, out: &mut PosedWall) {
+        let pl = self.placement(t);
+        self.mesh.pose_into(pl.rotation, pl.translation, out);
     }
 }
 

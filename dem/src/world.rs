@@ -1,21 +1,34 @@
-//! The world: configuration, structure-of-arrays body state, walls, contact stores, and
-//! the step of the CPU reference backend.
+//! The world: configuration, walls, and the structure-of-arrays state a checkpoint holds
+//! (bodies, contact histories, bonds, wall loads and sample sums, wear, events); changes
+//! made between steps (bodies added, broken, removed; velocities set; checkpoints
+//! restored). Stepping is a backend's ([`crate::Backend::advance`]); what a backend
+//! derives to step (posed walls and cores, gather lists, pair caches, scratch) is the
+//! backend's, never the world's.
+//!
+//! What of the broad phase stays in [`WorldState`], and why: the candidate pair lists
+//! are the keys of the contact histories (the tangential springs are physics); the Verlet
+//! reference (body poses and wall vertices at the last rebuild) and `rebuild_pending`
+//! decide at which step the next rebuild happens, and a resumed run is bit-identical only
+//! if it rebuilds at the same steps (the candidate lists, the rebuild count and the pair
+//! caches' reuse all follow from it); the candidate triangles of each wall pair are the
+//! wall pairs' part of that same list (a wall pair is a body and a wall with triangles in
+//! range at the rebuild). Everything else the step uses is re-derived from these.
+//!
+//! **Invariant:** every change of the state outside a step gives the world a new revision
+//! ([`World::mark_changed`]); a backend re-derives its data when the revision is not the
+//! one it stamped after its last step.
+
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use glam::{DQuat, DVec3};
-use krossa_contact::{
-    ContactLaw, ContactParams, ConvexShape, FeatureContact, HistoryEntry, Material, NarrowScratch,
-    PairCache, PairForce, PairHistory, PosedCores, PosedWall, RigidMotion, WallContact,
-    WallScratch, matching_pairs, max_displacement, posed_contacts, posed_contacts_cached,
-    resolve_pair, sphere_pairs, triangle_pairs, wall_contacts,
-};
-use krossa_fracture::{BodyStates, BondSet, BondedRock, BreakableRock, ElementFrame, SpringLaw};
+use krossa_contact::{ContactLaw, ContactParams, ConvexShape, Material, PairHistory, PosedWall};
+use krossa_fracture::{BondSet, BondedRock, BreakableRock, ElementFrame, SpringLaw};
 use krossa_geometry::TetMesh;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::DemError;
 use crate::body::BodyInit;
-use crate::integrate::{angular_velocity, free_rotation, kick, rotational_energy};
+use crate::integrate::{angular_velocity, rotational_energy};
 use crate::wall::{Wall, WallMotion, WallWear, check_wear_coefficient};
 
 /// Simulation settings.
@@ -139,24 +152,6 @@ pub struct Events {
     pub rebuilds: u64,
 }
 
-/// Wall-clock time spent in each phase of the step (not part of the state: timings are
-/// not deterministic).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct PhaseTimes {
-    /// Kicks, drift, NaN/domain checks, angular velocities (s).
-    pub integrate_s: f64,
-    /// Verlet check and broad-phase rebuilds (s).
-    pub broad_phase_s: f64,
-    /// Body-body narrow phase and laws (s).
-    pub body_contacts_s: f64,
-    /// Body-wall narrow phase and laws (s).
-    pub wall_contacts_s: f64,
-    /// Sequential reduction of pair forces and histories (s).
-    pub reduce_s: f64,
-    /// Steps timed.
-    pub steps: u64,
-}
-
 /// The dynamic, checkpointed part of the world.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct WorldState {
@@ -223,80 +218,35 @@ pub struct RockRecord {
     pub bodies: u32,
 }
 
-/// A DEM world: settings, walls and state.
+/// A DEM world: settings, walls and the checkpointed state, and nothing a backend derives
+/// to step it (posed walls and cores, gather lists, pair caches, scratch: those belong to
+/// the backend, e.g. [`crate::CpuBackend`]). A world is stepped only through
+/// [`crate::Backend::advance`].
 #[derive(Clone, Debug)]
 pub struct World {
-    config: DemConfig,
-    walls: Vec<Wall>,
-    state: WorldState,
-    body_law: ContactLaw,
-    wall_law: ContactLaw,
-    posed: Vec<PosedWall>,
-    /// World-frame cores of all bodies at the current poses (see `pose_cores`).
-    cores: PosedCores,
-    /// Whether `cores` lags behind the body poses.
-    cores_stale: bool,
-    /// Per body, its candidate pairs in pair order (CSR: starts, then `pair << 1 | side`
-    /// with side 0 for the pair's first body): the force reduction's gather lists.
-    adjacency: (Vec<u32>, Vec<u32>),
-    /// Whether `adjacency` lags behind the pair list.
-    adjacency_stale: bool,
-    /// The body-pair chunk outputs of the last force evaluation, reused by the next.
-    body_out: Vec<ChunkOut>,
-    /// Per body pair, the narrow phase's cache (separating-axis witness, closest features:
-    /// it only skips work and never changes a contact, so it is not part of the state).
-    pair_cache: Vec<PairCache>,
-    /// The body pairs' previous range and history buffers, reused by the next step.
-    spare: (Vec<[u32; 2]>, Vec<HistoryEntry>),
-    omega: Vec<DVec3>,
-    skin_m: f64,
+    pub(crate) config: DemConfig,
+    pub(crate) walls: Vec<Wall>,
+    pub(crate) state: WorldState,
+    /// The body-body law (from `config`).
+    pub(crate) body_law: ContactLaw,
+    /// The body-wall law (from `config`).
+    pub(crate) wall_law: ContactLaw,
+    /// Verlet skin (m): from `config` and the bodies' radii, set when bodies are added.
+    pub(crate) skin_m: f64,
     time_step_warning: Option<(f64, f64)>,
-    times: PhaseTimes,
     /// Per shape slot, the face loops its core was built from (what a checkpoint stores
     /// to rebuild the core bit for bit).
     shape_faces: Vec<Vec<Vec<u32>>>,
     /// Identity of the scenario the world was built from (0: none), written into and
     /// checked against checkpoints.
     scenario_hash: u64,
+    /// Stamp of the last change (see [`World::mark_changed`]).
+    revision: u64,
 }
 
-/// Pairs per parallel task: fixed, so results never depend on the thread count.
-const CHUNK: usize = 128;
-
-#[derive(Clone, Debug, Default)]
-struct ChunkOut {
-    forces: Vec<PairForce>,
-    lens: Vec<u32>,
-    history: Vec<HistoryEntry>,
-    penetrations: u64,
-    triangle_forces: Vec<(u32, DVec3)>,
-    /// Per wall contact (beside `triangle_forces`): F_n and F_n |v_slip|.
-    triangle_wear: Vec<[f64; 2]>,
-    /// Per body pair: its narrow-phase cache after this step.
-    pair_cache: Vec<PairCache>,
-}
-
-impl ChunkOut {
-    fn clear(&mut self) {
-        self.forces.clear();
-        self.lens.clear();
-        self.history.clear();
-        self.penetrations = 0;
-        self.triangle_forces.clear();
-        self.triangle_wear.clear();
-        self.pair_cache.clear();
-    }
-
-    fn with_capacity(pairs: usize) -> Self {
-        Self {
-            forces: Vec::with_capacity(pairs),
-            lens: Vec::with_capacity(pairs),
-            pair_cache: Vec::with_capacity(pairs),
-            history: Vec::with_capacity(4 * pairs),
-            ..Default::default()
-        }
-    }
-}
+/// The source of world revisions: unique over the process, so two worlds share a
+/// revision only as clones of one another, unchanged since.
+static NEXT_REVISION: AtomicU64 = AtomicU64::new(1);
 
 impl World {
     /// Builds a world, checks the time step and the initial overlaps, and evaluates the
@@ -363,22 +313,12 @@ impl World {
             walls,
             body_law,
             wall_law,
-            posed: vec![PosedWall::default(); nw],
-            cores: PosedCores::default(),
-            cores_stale: true,
-            spare: Default::default(),
-            adjacency: Default::default(),
-            adjacency_stale: true,
-            pair_cache: Vec::new(),
-            body_out: Vec::new(),
-            omega: Vec::new(),
             skin_m: 0.0,
             time_step_warning: None,
-            times: PhaseTimes::default(),
             shape_faces: Vec::new(),
             scenario_hash: 0,
+            revision: 0,
         };
-        world.pose_walls();
         world.add_bodies(bodies)?;
         Ok(world)
     }
@@ -392,6 +332,7 @@ impl World {
         &mut self,
         bodies: Vec<BodyInit>,
     ) -> Result<std::ops::Range<usize>, DemError> {
+        self.mark_changed();
         let range = self.push_bodies(bodies)?;
         self.settle_new_bodies(range.start)?;
         Ok(range)
@@ -412,14 +353,26 @@ impl World {
     }
 
     /// Skin, time-step guard, pair lists, overlap check and forces after adding bodies
-    /// from index `first` on.
+    /// from index `first` on: the pair lists and forces by the CPU reference code, serially
+    /// ([`crate::cpu`]), so the state is complete whichever backend steps the world next.
     fn settle_new_bodies(&mut self, first: usize) -> Result<(), DemError> {
+        self.mark_changed();
         self.update_skin();
         self.check_time_step()?;
-        self.omega = self.compute_omega();
-        self.rebuild(None);
-        self.check_overlaps(first)?;
-        self.compute_forces(None, false)
+        crate::cpu::settle(self, first)
+    }
+
+    /// Gives the world a new revision: every change of the state made outside a step
+    /// calls it, and a backend after stepping, so a backend's derived data are current
+    /// exactly when the revision is the one it last saw. Returns the new revision.
+    pub(crate) fn mark_changed(&mut self) -> u64 {
+        self.revision = NEXT_REVISION.fetch_add(1, Ordering::Relaxed);
+        self.revision
+    }
+
+    /// The world's revision ([`World::mark_changed`]).
+    pub(crate) fn revision(&self) -> u64 {
+        self.revision
     }
 
     fn push_body(&mut self, init: BodyInit) -> Result<(), DemError> {
@@ -469,7 +422,6 @@ impl World {
         self.state.verlet_reference.push(init.center_of_mass_m);
         self.state.verlet_reference_rotation.push(q);
         self.state.rebuild_pending = true;
-        self.cores_stale = true;
         Ok(())
     }
 
@@ -573,7 +525,10 @@ impl World {
         self.time_step_warning
     }
 
-    fn tolerance(&self) -> f64 {
+    /// The largest overlap allowed between bodies when they are added (m):
+    /// [`DemConfig::max_initial_overlap_m`], by default a quarter of the smallest
+    /// dilation radius.
+    pub(crate) fn initial_overlap_tolerance(&self) -> f64 {
         self.config.max_initial_overlap_m.unwrap_or(
             0.25 * self
                 .state
@@ -583,787 +538,6 @@ impl World {
                 .copied()
                 .fold(f64::INFINITY, f64::min),
         )
-    }
-
-    fn check_overlaps(&self, first_new: usize) -> Result<(), DemError> {
-        let tol = self.tolerance();
-        let b = &self.state.bodies;
-        let mut scratch = NarrowScratch::default();
-        let mut buf: Vec<FeatureContact> = Vec::new();
-        for &[i, j] in &self.state.pairs.pairs {
-            let (i, j) = (i as usize, j as usize);
-            if j < first_new {
-                continue;
-            }
-            buf.clear();
-            self.pair_contacts_within(i, j, 0.0, &mut scratch, &mut buf);
-            if let Some(c) = buf.iter().max_by(|x, y| x.overlap.total_cmp(&y.overlap))
-                && c.overlap > tol
-            {
-                return Err(DemError::InitialOverlap {
-                    a: i,
-                    b: Some(j),
-                    overlap_m: c.overlap,
-                    tolerance_m: tol,
-                });
-            }
-        }
-        let mut ws = WallScratch::default();
-        let mut wbuf: Vec<WallContact> = Vec::new();
-        for (p, &[i, w]) in self.state.wall_pairs.pairs.iter().enumerate() {
-            if (i as usize) < first_new {
-                continue;
-            }
-            wbuf.clear();
-            self.wall_pair_contacts(p, i as usize, w as usize, &mut ws, &mut wbuf);
-            if let Some(c) = wbuf.iter().map(|c| c.contact.overlap).reduce(f64::max)
-                && c > tol
-            {
-                return Err(DemError::InitialOverlap {
-                    a: i as usize,
-                    b: None,
-                    overlap_m: c,
-                    tolerance_m: tol,
-                });
-            }
-        }
-        let _ = b;
-        Ok(())
-    }
-
-    /// Whether the bounding spheres of bodies i and j (dilated by `extra_m` more) are apart:
-    /// the cheap reject before the narrow phase.
-    fn spheres_apart(&self, i: usize, j: usize, extra_m: f64) -> bool {
-        let b = &self.state.bodies;
-        let reach = b.core_radius_m[i]
-            + b.dilation_m[i]
-            + b.core_radius_m[j]
-            + b.dilation_m[j]
-            + 2.0 * extra_m;
-        (b.position[j] - b.position[i]).length_squared() >= reach * reach
-    }
-
-    /// Contacts of pair (i, j) with both dilation radii inflated by `extra_m`.
-    fn pair_contacts_within(
-        &self,
-        i: usize,
-        j: usize,
-        extra_m: f64,
-        scratch: &mut NarrowScratch,
-        out: &mut Vec<FeatureContact>,
-    ) {
-        if self.spheres_apart(i, j, extra_m) {
-            return;
-        }
-        let b = &self.state.bodies;
-        posed_contacts(
-            &self.cores.core(i),
-            b.dilation_m[i] + extra_m,
-            &self.cores.core(j),
-            b.dilation_m[j] + extra_m,
-            scratch,
-            out,
-        );
-    }
-
-    /// The per-body pair lists of the force reduction, from the current pair list.
-    fn build_adjacency(&mut self) {
-        let n = self.state.bodies.len();
-        let pairs = &self.state.pairs.pairs;
-        let (starts, adj) = &mut self.adjacency;
-        starts.clear();
-        starts.resize(n + 1, 0);
-        for &[i, j] in pairs {
-            starts[i as usize + 1] += 1;
-            starts[j as usize + 1] += 1;
-        }
-        for k in 0..n {
-            starts[k + 1] += starts[k];
-        }
-        adj.clear();
-        adj.resize(starts[n] as usize, 0);
-        let mut fill: Vec<u32> = starts[..n].to_vec();
-        for (p, &[i, j]) in pairs.iter().enumerate() {
-            for (body, side) in [(i, 0), (j, 1)] {
-                adj[fill[body as usize] as usize] = (p as u32) << 1 | side;
-                fill[body as usize] += 1;
-            }
-        }
-        self.adjacency_stale = false;
-    }
-
-    /// The contacts of pair (i, j) with the pair's narrow-phase cache.
-    fn pair_contacts_cached(
-        &self,
-        i: usize,
-        j: usize,
-        cache: &mut PairCache,
-        scratch: &mut NarrowScratch,
-        out: &mut Vec<FeatureContact>,
-    ) {
-        if self.spheres_apart(i, j, 0.0) {
-            return;
-        }
-        let b = &self.state.bodies;
-        posed_contacts_cached(
-            &self.cores.core(i),
-            b.dilation_m[i],
-            &self.cores.core(j),
-            b.dilation_m[j],
-            cache,
-            scratch,
-            out,
-        );
-    }
-
-    /// Poses every body's core in the world frame (after the bodies moved or changed),
-    /// chunk by chunk in parallel.
-    fn pose_cores(&mut self, pool: Option<&rayon::ThreadPool>) {
-        let b = &self.state.bodies;
-        if !self.cores.matches(&b.shape) {
-            self.cores.layout(&b.shapes, &b.shape);
-        }
-        let chunks = self.cores.chunks_mut();
-        let pose = |c: &mut krossa_contact::PosedChunk| c.pose(&b.shapes, &b.position, &b.rotation);
-        match pool {
-            Some(pool) => pool.install(|| chunks.par_iter_mut().for_each(pose)),
-            None => chunks.iter_mut().for_each(pose),
-        }
-        self.cores_stale = false;
-    }
-
-    fn wall_pair_contacts(
-        &self,
-        p: usize,
-        i: usize,
-        w: usize,
-        scratch: &mut WallScratch,
-        out: &mut Vec<WallContact>,
-    ) {
-        let b = &self.state.bodies;
-        let [s, l] = self.state.wall_pair_triangle_ranges[p];
-        let tris = &self.state.wall_pair_triangles[s as usize..(s + l) as usize];
-        wall_contacts(
-            &self.cores.core(i),
-            b.dilation_m[i],
-            &self.walls[w].mesh,
-            &self.posed[w],
-            self.walls[w].dilation_radius_m,
-            tris,
-            scratch,
-            out,
-        );
-    }
-
-    fn pose_walls(&mut self) {
-        let t = self.state.time_s;
-        for (w, wall) in self.walls.iter().enumerate() {
-            let pl = wall.placement(t);
-            wall.mesh
-                .pose_into(pl.rotation, pl.translation, &mut self.posed[w]);
-        }
-    }
-
-    fn compute_omega(&self) -> Vec<DVec3> {
-        let b = &self.state.bodies;
-        (0..b.len())
-            .map(|i| {
-                angular_velocity(
-                    b.rotation[i],
-                    b.angular_momentum_body[i],
-                    b.inertia_kg_m2[i],
-                )
-            })
-            .collect()
-    }
-
-    /// Rebuilds the candidate lists: sphere pairs from the cell grid, then kept only where
-    /// the dilated cores are closer than the skin (the narrow phase with both radii grown
-    /// by half the skin), so the per-step list holds near pairs only. It stays valid until
-    /// some core point has moved more than half the skin (translation plus rotation).
-    fn rebuild(&mut self, pool: Option<&rayon::ThreadPool>) {
-        if self.cores_stale {
-            self.pose_cores(pool);
-        }
-        let b = &self.state.bodies;
-        let radii: Vec<f64> = (0..b.len())
-            .map(|i| b.core_radius_m[i] + b.dilation_m[i])
-            .collect();
-        let mut pairs = Vec::new();
-        sphere_pairs(&b.position, &radii, &b.active, self.skin_m, &mut pairs);
-        if !self.state.excluded.is_empty() {
-            pairs.retain(|p| self.state.excluded.binary_search(p).is_err());
-        }
-        if let Some(bonds) = &self.state.bonds {
-            pairs.retain(|p| !bonds.is_bonded(p[0], p[1]));
-        }
-        let half_skin = 0.5 * self.skin_m;
-        let near = |chunk: &[[u32; 2]], s: &mut (NarrowScratch, Vec<FeatureContact>)| {
-            chunk
-                .iter()
-                .filter(|&&[i, j]| {
-                    s.1.clear();
-                    self.pair_contacts_within(
-                        i as usize, j as usize, half_skin, &mut s.0, &mut s.1,
-                    );
-                    !s.1.is_empty()
-                })
-                .copied()
-                .collect::<Vec<_>>()
-        };
-        let kept: Vec<Vec<[u32; 2]>> = match pool {
-            Some(pool) => pool.install(|| {
-                pairs
-                    .par_chunks(4 * CHUNK)
-                    .map_init(Default::default, |s, c| near(c, s))
-                    .collect()
-            }),
-            None => {
-                let mut s = Default::default();
-                pairs.chunks(4 * CHUNK).map(|c| near(c, &mut s)).collect()
-            }
-        };
-        let pairs: Vec<[u32; 2]> = kept.into_iter().flatten().collect();
-        // The narrow-phase caches of pairs in both lists carry over (each use re-checks a
-        // cache, so any cache is safe; a kept one saves the searches of a fresh pair).
-        let carried: Vec<PairCache> = matching_pairs(&self.state.pairs.pairs, &pairs)
-            .map(|k| {
-                k.and_then(|k| self.pair_cache.get(k).copied())
-                    .unwrap_or_default()
-            })
-            .collect();
-        self.state.pairs.rebuild(pairs);
-        self.adjacency_stale = true;
-        self.pair_cache = carried;
-        let mut triples: Vec<(u32, u32, u32)> = Vec::new();
-        let mut tmp = Vec::new();
-        for (w, wall) in self.walls.iter().enumerate() {
-            tmp.clear();
-            triangle_pairs(
-                &b.position,
-                &radii,
-                &b.active,
-                &wall.mesh,
-                &self.posed[w],
-                self.skin_m + wall.dilation_radius_m,
-                &mut tmp,
-            );
-            triples.extend(tmp.iter().map(|&[i, t]| (i, w as u32, t)));
-        }
-        triples.sort_unstable();
-        let mut wall_pairs: Vec<[u32; 2]> = Vec::new();
-        let mut ranges: Vec<[u32; 2]> = Vec::new();
-        let mut tris: Vec<u32> = Vec::with_capacity(triples.len());
-        for &(i, w, t) in &triples {
-            if wall_pairs.last() != Some(&[i, w]) {
-                wall_pairs.push([i, w]);
-                ranges.push([tris.len() as u32, 0]);
-            }
-            tris.push(t);
-            if let Some(r) = ranges.last_mut() {
-                r[1] += 1;
-            }
-        }
-        self.state.wall_pairs.rebuild(wall_pairs);
-        self.state.wall_pair_triangle_ranges = ranges;
-        self.state.wall_pair_triangles = tris;
-        self.state.verlet_reference = b.position.clone();
-        self.state.verlet_reference_rotation = b.rotation.clone();
-        self.state.wall_reference = self.posed.iter().map(|p| p.vertices.clone()).collect();
-        self.state.rebuild_pending = false;
-        self.state.events.rebuilds += 1;
-    }
-
-    fn motion(&self, i: usize) -> RigidMotion {
-        RigidMotion {
-            position: self.state.bodies.position[i],
-            velocity: self.state.bodies.velocity[i],
-            angular_velocity: self.omega[i],
-        }
-    }
-
-    /// Evaluates all contact forces at the current state (parallel over fixed chunks of
-    /// pairs, reduced in pair order: bit-identical for any thread count). `closes_step`:
-    /// the evaluation ends a step, so its wear power counts for dt in the wear work
-    /// (evaluations after adding bodies do not: they repeat an instant).
-    fn compute_forces(
-        &mut self,
-        pool: Option<&rayon::ThreadPool>,
-        closes_step: bool,
-    ) -> Result<(), DemError> {
-        if self.cores_stale {
-            self.pose_cores(pool);
-        }
-        let dt = self.config.time_step_s;
-        let n_pairs = self.state.pairs.pairs.len();
-        // The chunk outputs are reused from step to step (no allocation in the loop).
-        let mut chunks = std::mem::take(&mut self.body_out);
-        let body_chunk =
-            |c: usize, out: &mut ChunkOut, scratch: &mut (NarrowScratch, Vec<FeatureContact>)| {
-                let b = &self.state.bodies;
-                out.clear();
-                for p in c * CHUNK..((c + 1) * CHUNK).min(n_pairs) {
-                    let [i, j] = self.state.pairs.pairs[p];
-                    let (i, j) = (i as usize, j as usize);
-                    let (scr, buf) = scratch;
-                    buf.clear();
-                    let mut cache = self.pair_cache.get(p).copied().unwrap_or_default();
-                    if b.active[i] && b.active[j] {
-                        self.pair_contacts_cached(i, j, &mut cache, scr, buf);
-                    }
-                    out.pair_cache.push(cache);
-                    if buf.is_empty() {
-                        out.lens.push(0);
-                        out.forces.push(PairForce::default());
-                        continue;
-                    }
-                    let start = out.history.len();
-                    let m_eff = b.mass_kg[i] * b.mass_kg[j] / (b.mass_kg[i] + b.mass_kg[j]);
-                    let f = resolve_pair(
-                        &self.body_law,
-                        buf,
-                        &self.motion(i),
-                        &self.motion(j),
-                        m_eff,
-                        self.state.pairs.history(p),
-                        dt,
-                        &mut out.history,
-                        None,
-                    );
-                    out.penetrations += buf.iter().filter(|c| c.core_distance < 0.0).count() as u64;
-                    out.lens.push((out.history.len() - start) as u32);
-                    out.forces.push(f);
-                }
-            };
-        let t0 = std::time::Instant::now();
-        let n_chunks = n_pairs.div_ceil(CHUNK);
-        chunks.resize_with(n_chunks, || ChunkOut::with_capacity(CHUNK));
-        match pool {
-            Some(pool) => pool.install(|| {
-                chunks
-                    .par_iter_mut()
-                    .enumerate()
-                    .for_each_init(Default::default, |s, (c, out)| body_chunk(c, out, s))
-            }),
-            None => {
-                let mut s = Default::default();
-                chunks
-                    .iter_mut()
-                    .enumerate()
-                    .for_each(|(c, out)| body_chunk(c, out, &mut s));
-            }
-        }
-
-        let n_wp = self.state.wall_pairs.pairs.len();
-        let placements: Vec<RigidMotion> = self
-            .walls
-            .iter()
-            .map(|w| w.placement(self.state.time_s).motion)
-            .collect();
-        let wall_chunk = |c: usize,
-                          scratch: &mut (
-            WallScratch,
-            Vec<WallContact>,
-            Vec<FeatureContact>,
-            Vec<DVec3>,
-        )| {
-            let b = &self.state.bodies;
-            let mut out = ChunkOut::default();
-            for p in c * CHUNK..((c + 1) * CHUNK).min(n_wp) {
-                let [i, w] = self.state.wall_pairs.pairs[p];
-                let (i, w) = (i as usize, w as usize);
-                let (scr, wbuf, buf, fbuf) = scratch;
-                wbuf.clear();
-                if b.active[i] {
-                    self.wall_pair_contacts(p, i, w, scr, wbuf);
-                }
-                if wbuf.is_empty() {
-                    out.lens.push(0);
-                    out.forces.push(PairForce::default());
-                    continue;
-                }
-                buf.clear();
-                buf.extend(wbuf.iter().map(|c| c.contact));
-                fbuf.clear();
-                let start = out.history.len();
-                let f = resolve_pair(
-                    &self.wall_law,
-                    buf,
-                    &self.motion(i),
-                    &placements[w],
-                    b.mass_kg[i],
-                    self.state.wall_pairs.history(p),
-                    dt,
-                    &mut out.history,
-                    Some(fbuf),
-                );
-                out.triangle_forces
-                    .extend(wbuf.iter().zip(fbuf.iter()).map(|(c, f)| (c.triangle, *f)));
-                // Archard wear power F_n |v_slip| (slip: wall surface relative to the body
-                // surface at the contact point, tangential part).
-                let body = self.motion(i);
-                out.triangle_wear
-                    .extend(wbuf.iter().zip(fbuf.iter()).map(|(c, f)| {
-                        let (p, n) = (c.contact.point, c.contact.normal);
-                        let f_n = f.dot(n).max(0.0);
-                        let v = placements[w].velocity_at(p) - body.velocity_at(p);
-                        [f_n, f_n * (v - n * n.dot(v)).length()]
-                    }));
-                out.penetrations += buf.iter().filter(|c| c.core_distance < 0.0).count() as u64;
-                out.lens.push((out.history.len() - start) as u32);
-                out.forces.push(f);
-            }
-            out
-        };
-        let t1 = std::time::Instant::now();
-        let n_wchunks = n_wp.div_ceil(CHUNK);
-        let wchunks: Vec<ChunkOut> = match pool {
-            Some(pool) => pool.install(|| {
-                (0..n_wchunks)
-                    .into_par_iter()
-                    .map_init(Default::default, |s, c| wall_chunk(c, s))
-                    .collect()
-            }),
-            None => {
-                let mut s = Default::default();
-                (0..n_wchunks).map(|c| wall_chunk(c, &mut s)).collect()
-            }
-        };
-
-        let t2 = std::time::Instant::now();
-        // Deterministic reduction: each body sums its pairs' forces in pair order (the
-        // per-body adjacency lists are in pair order), in parallel over bodies; the same
-        // sums, in the same order, for any thread count.
-        if self.adjacency_stale {
-            self.build_adjacency();
-        }
-        let st = &mut self.state;
-        {
-            let (starts, adj) = (&self.adjacency.0, &self.adjacency.1);
-            let chunks = &chunks;
-            let gather = |(i, (f, t)): (usize, (&mut DVec3, &mut DVec3))| {
-                let (mut fs, mut ts) = (DVec3::ZERO, DVec3::ZERO);
-                for &code in &adj[starts[i] as usize..starts[i + 1] as usize] {
-                    let p = (code >> 1) as usize;
-                    let ch = &chunks[p / CHUNK];
-                    if ch.lens[p % CHUNK] == 0 {
-                        continue;
-                    }
-                    let pf = &ch.forces[p % CHUNK];
-                    if code & 1 == 0 {
-                        fs -= pf.force_on_b;
-                        ts += pf.moment_on_a;
-                    } else {
-                        fs += pf.force_on_b;
-                        ts += pf.moment_on_b;
-                    }
-                }
-                *f = fs;
-                *t = ts;
-            };
-            let b = &mut st.bodies;
-            match pool {
-                Some(pool) => pool.install(|| {
-                    b.force
-                        .par_iter_mut()
-                        .zip(b.torque.par_iter_mut())
-                        .enumerate()
-                        .with_min_len(1024)
-                        .for_each(gather)
-                }),
-                None => b
-                    .force
-                    .iter_mut()
-                    .zip(b.torque.iter_mut())
-                    .enumerate()
-                    .for_each(gather),
-            }
-        }
-        self.pair_cache.clear();
-        for ch in &chunks {
-            self.pair_cache.extend_from_slice(&ch.pair_cache);
-        }
-        // The new histories and ranges, chunk by chunk into disjoint slices of the reused
-        // buffers (resized, not cleared: only a length change writes).
-        let mut ranges = std::mem::take(&mut self.spare.0);
-        ranges.resize(n_pairs, [0, 0]);
-        let mut entries = std::mem::take(&mut self.spare.1);
-        let total: usize = chunks.iter().map(|c| c.history.len()).sum();
-        entries.resize(
-            total,
-            HistoryEntry {
-                key: 0,
-                tangential: DVec3::ZERO,
-            },
-        );
-        {
-            let mut jobs = Vec::with_capacity(chunks.len());
-            let (mut e_rest, mut r_rest) = (&mut entries[..], &mut ranges[..]);
-            let mut base = 0u32;
-            for ch in &chunks {
-                let (e, er) = e_rest.split_at_mut(ch.history.len());
-                let (r, rr) = r_rest.split_at_mut(ch.lens.len());
-                jobs.push((ch, e, r, base));
-                base += ch.history.len() as u32;
-                (e_rest, r_rest) = (er, rr);
-                st.events.core_penetrations += ch.penetrations;
-            }
-            let fill =
-                |(ch, e, r, base): (&ChunkOut, &mut [HistoryEntry], &mut [[u32; 2]], u32)| {
-                    e.copy_from_slice(&ch.history);
-                    let mut start = base;
-                    for (slot, len) in r.iter_mut().zip(&ch.lens) {
-                        *slot = [start, *len];
-                        start += len;
-                    }
-                };
-            match pool {
-                Some(pool) => pool.install(|| jobs.into_par_iter().for_each(fill)),
-                None => jobs.into_iter().for_each(fill),
-            }
-        }
-        self.body_out = chunks;
-        self.spare = (
-            std::mem::replace(&mut st.pairs.ranges, ranges),
-            std::mem::replace(&mut st.pairs.entries, entries),
-        );
-
-        for l in st.wall_loads.iter_mut() {
-            *l = WallLoad::default();
-        }
-        let mut ranges = Vec::with_capacity(n_wp);
-        let mut entries = Vec::with_capacity(st.wall_pairs.entries.len());
-        let mut p = 0usize;
-        let wear_dt = if closes_step { dt } else { 0.0 };
-        for ch in wchunks {
-            let mut tf = ch.triangle_forces.iter().zip(&ch.triangle_wear);
-            for (f, len) in ch.forces.iter().zip(&ch.lens) {
-                let [i, w] = st.wall_pairs.pairs[p];
-                if *len > 0 {
-                    st.bodies.force[i as usize] -= f.force_on_b;
-                    st.bodies.torque[i as usize] += f.moment_on_a;
-                    let load = &mut st.wall_loads[w as usize];
-                    load.force_n += f.force_on_b;
-                    load.moment_nm += f.moment_on_b;
-                    let sums = &mut st.triangle_force_sum[w as usize];
-                    let wear = &mut st.wall_wear[w as usize];
-                    for _ in 0..*len {
-                        if let Some((&(t, fc), &[f_n, power])) = tf.next() {
-                            let t = t as usize;
-                            sums[t] += fc;
-                            wear.normal_force_sum_n[t] += f_n;
-                            wear.work_j[t] += power * wear_dt;
-                        }
-                    }
-                }
-                ranges.push([entries.len() as u32, *len]);
-                p += 1;
-            }
-            entries.extend_from_slice(&ch.history);
-            st.events.core_penetrations += ch.penetrations;
-        }
-        st.wall_pairs.ranges = ranges;
-        st.wall_pairs.entries = entries;
-        for (sum, load) in st.wall_sample_sum.iter_mut().zip(&st.wall_loads) {
-            sum.force_n += load.force_n;
-            sum.moment_nm += load.moment_nm;
-        }
-        st.wall_sample_steps += 1;
-        st.triangle_steps += 1;
-        self.times.body_contacts_s += (t1 - t0).as_secs_f64();
-        self.times.wall_contacts_s += (t2 - t1).as_secs_f64();
-        self.times.reduce_s += t2.elapsed().as_secs_f64();
-        if let Some(bonds) = st.bonds.as_mut() {
-            let b = &mut st.bodies;
-            let states = BodyStates {
-                positions_m: &b.position,
-                orientations: &b.rotation,
-                velocities_m_s: &b.velocity,
-                angular_velocities_rad_s: &self.omega,
-            };
-            let mut run = || bonds.accumulate(&states, &mut b.force, &mut b.torque);
-            let report = match pool {
-                Some(pool) => pool.install(run),
-                None => run(),
-            }?;
-            st.bond_energy_j = report.elastic_energy_j;
-            if !report.broken_faces.is_empty() {
-                st.rebuild_pending = true;
-                st.broken_faces.extend_from_slice(&report.broken_faces);
-            }
-        }
-        Ok(())
-    }
-
-    /// One velocity-Verlet step on the CPU (the reference backend's step).
-    ///
-    /// # Errors
-    /// [`DemError::NonFinite`] when a body's state is no longer finite.
-    pub fn step(&mut self, pool: &rayon::ThreadPool) -> Result<(), DemError> {
-        let dt = self.config.time_step_s;
-        let g = self.config.gravity_m_s2;
-        let t_start = std::time::Instant::now();
-        {
-            let b = &mut self.state.bodies;
-            let omega = &mut self.omega;
-            pool.install(|| {
-                b.position
-                    .par_iter_mut()
-                    .zip(b.velocity.par_iter_mut())
-                    .zip(b.rotation.par_iter_mut())
-                    .zip(b.angular_momentum_body.par_iter_mut())
-                    .zip(b.force.par_iter().zip(omega.par_iter_mut()))
-                    .zip(
-                        b.torque.par_iter().zip(
-                            b.mass_kg
-                                .par_iter()
-                                .zip(b.inertia_kg_m2.par_iter().zip(b.active.par_iter())),
-                        ),
-                    )
-                    .with_min_len(256)
-                    .for_each(
-                        |(((((x, v), q), l), (f, w)), (t, (m, (inertia, active))))| {
-                            if *active {
-                                kick(v, l, *q, *f, *t, *m, g, 0.5 * dt);
-                                *x += *v * dt;
-                                free_rotation(q, l, *inertia, dt);
-                            }
-                            *w = angular_velocity(*q, *l, *inertia);
-                        },
-                    )
-            });
-        }
-        self.cores_stale = true;
-        self.state.time_s = self.config.time_step_s * (self.state.step + 1) as f64;
-        self.state.step += 1;
-        self.pose_walls();
-        self.check_bodies(pool)?;
-        let t_broad = std::time::Instant::now();
-        let moved = {
-            let b = &self.state.bodies;
-            // A core point moves by at most |Δx| + θ ρ (θ the rotation angle since the
-            // rebuild, ρ the core radius).
-            let body = pool.install(|| {
-                (0..b.len())
-                    .into_par_iter()
-                    .with_min_len(1024)
-                    .filter(|&i| b.active[i])
-                    .map(|i| {
-                        // θ = 2 asin |v| for the relative rotation's vector part v, and
-                        // 2 asin x <= π x: the cheap bound, exact θ only where it matters.
-                        let dq =
-                            self.state.verlet_reference_rotation[i].conjugate() * b.rotation[i];
-                        let dx = (b.position[i] - self.state.verlet_reference[i]).length();
-                        let rho = b.core_radius_m[i];
-                        let mut d = dx + std::f64::consts::PI * dq.xyz().length() * rho;
-                        if d > 0.25 * self.skin_m {
-                            d = dx
-                                + b.rotation[i]
-                                    .angle_between(self.state.verlet_reference_rotation[i])
-                                    * rho;
-                        }
-                        if d.is_finite() { d } else { f64::INFINITY }
-                    })
-                    // The maximum is exact, so any reduction order gives the same value.
-                    .reduce(|| 0.0, f64::max)
-            });
-            let wall = self
-                .posed
-                .iter()
-                .zip(&self.state.wall_reference)
-                .map(|(p, r)| max_displacement(r, &p.vertices))
-                .fold(0.0, f64::max);
-            body + wall
-        };
-        if self.state.rebuild_pending || moved > 0.5 * self.skin_m {
-            self.rebuild(Some(pool));
-        }
-        let t_forces = std::time::Instant::now();
-        self.compute_forces(Some(pool), true)?;
-        let t_kick = std::time::Instant::now();
-        {
-            let b = &mut self.state.bodies;
-            let omega = &mut self.omega;
-            pool.install(|| {
-                b.velocity
-                    .par_iter_mut()
-                    .zip(b.angular_momentum_body.par_iter_mut())
-                    .zip(b.rotation.par_iter().zip(omega.par_iter_mut()))
-                    .zip(b.force.par_iter().zip(b.torque.par_iter()))
-                    .zip(
-                        b.mass_kg
-                            .par_iter()
-                            .zip(b.inertia_kg_m2.par_iter().zip(b.active.par_iter())),
-                    )
-                    .with_min_len(256)
-                    .for_each(|((((v, l), (q, w)), (f, t)), (m, (inertia, active)))| {
-                        if *active {
-                            kick(v, l, *q, *f, *t, *m, g, 0.5 * dt);
-                        }
-                        *w = angular_velocity(*q, *l, *inertia);
-                    })
-            });
-        }
-        self.times.integrate_s +=
-            (t_broad - t_start).as_secs_f64() + t_kick.elapsed().as_secs_f64();
-        self.times.broad_phase_s += (t_forces - t_broad).as_secs_f64();
-        self.times.steps += 1;
-        Ok(())
-    }
-
-    /// Time spent per phase since the world was built (or the last reset).
-    pub fn phase_times(&self) -> PhaseTimes {
-        self.times
-    }
-
-    /// Resets the phase timers.
-    pub fn reset_phase_times(&mut self) {
-        self.times = PhaseTimes::default();
-    }
-
-    /// NaN guard and domain check: a body whose centre left the domain is deactivated
-    /// (counted in [`Events::left_domain`]).
-    fn check_bodies(&mut self, pool: &rayon::ThreadPool) -> Result<(), DemError> {
-        let (lo, hi) = (self.config.domain_min_m, self.config.domain_max_m);
-        let step = self.state.step;
-        let b = &mut self.state.bodies;
-        // The first body needing attention, found in parallel (usually none).
-        let flagged = |i: usize| {
-            b.active[i]
-                && !(b.position[i].is_finite()
-                    && b.velocity[i].is_finite()
-                    && b.angular_momentum_body[i].is_finite()
-                    && b.rotation[i].is_finite()
-                    && !b.position[i].cmplt(lo).any()
-                    && !b.position[i].cmpgt(hi).any())
-        };
-        let Some(first) = pool.install(|| {
-            (0..b.len())
-                .into_par_iter()
-                .with_min_len(1024)
-                .position_first(flagged)
-        }) else {
-            return Ok(());
-        };
-        for i in first..b.len() {
-            if !b.active[i] {
-                continue;
-            }
-            if !(b.position[i].is_finite()
-                && b.velocity[i].is_finite()
-                && b.angular_momentum_body[i].is_finite()
-                && b.rotation[i].is_finite())
-            {
-                return Err(DemError::NonFinite { body: i, step });
-            }
-            let x = b.position[i];
-            if x.cmplt(lo).any() || x.cmpgt(hi).any() {
-                deactivate(b, &mut self.omega, i);
-                self.state.events.left_domain += 1;
-                self.state.rebuild_pending = true;
-            }
-        }
-        Ok(())
     }
 
     /// Adds a rock as bonded tetrahedral elements: one body per tetrahedron of `mesh`
@@ -1471,7 +645,12 @@ impl World {
                 reason: "only an active rigid body can be broken into elements".into(),
             });
         }
-        let (x, q, v, w) = (b.position[i], b.rotation[i], b.velocity[i], self.omega[i]);
+        let w = angular_velocity(
+            b.rotation[i],
+            b.angular_momentum_body[i],
+            b.inertia_kg_m2[i],
+        );
+        let (x, q, v) = (b.position[i], b.rotation[i], b.velocity[i]);
         let world = TetMesh {
             nodes: mesh_body
                 .nodes
@@ -1480,7 +659,8 @@ impl World {
                 .collect(),
             tets: mesh_body.tets.clone(),
         };
-        deactivate(b, &mut self.omega, i);
+        deactivate(b, i);
+        self.mark_changed();
         self.state.rebuild_pending = true;
         // The velocity field about the body's centre; add_bonded_rock uses the elements'
         // centre, which is the same point for a mesh that fills the body.
@@ -1508,11 +688,12 @@ impl World {
         for &i in bodies {
             if i < b.len() && b.active[i] {
                 retired.push(i as u32);
-                deactivate(b, &mut self.omega, i);
+                deactivate(b, i);
                 removed += 1;
             }
         }
         if removed > 0 {
+            self.mark_changed();
             self.state.rebuild_pending = true;
             if let Some(bonds) = self.state.bonds.as_mut() {
                 bonds.retire_elements(&retired);
@@ -1538,6 +719,7 @@ impl World {
         if let Err(k) = self.state.excluded.binary_search(&p) {
             self.state.excluded.insert(k, p);
             self.state.rebuild_pending = true;
+            self.mark_changed();
         }
     }
 
@@ -1547,19 +729,21 @@ impl World {
         if let Ok(k) = self.state.excluded.binary_search(&p) {
             self.state.excluded.remove(k);
             self.state.rebuild_pending = true;
+            self.mark_changed();
         }
     }
 
     /// Sets the velocity and angular velocity (world) of body i, e.g. to hand a rock's
     /// velocity field to the elements that replace it. Not validated here: a non-finite
-    /// value is caught by the next step's guard.
+    /// value is caught by the next step's guard. The state keeps the angular momentum
+    /// I (Rᵀ ω), so [`World::angular_velocity`] reads ω back to round-off.
     pub fn set_velocity(&mut self, i: usize, velocity_m_s: DVec3, angular_velocity_rad_s: DVec3) {
         let b = &mut self.state.bodies;
         if i < b.len() {
             b.velocity[i] = velocity_m_s;
             b.angular_momentum_body[i] =
                 b.inertia_kg_m2[i] * (b.rotation[i].conjugate() * angular_velocity_rad_s);
-            self.omega[i] = angular_velocity_rad_s;
+            self.mark_changed();
         }
     }
 
@@ -1571,9 +755,13 @@ impl World {
     pub fn walls(&self) -> &[Wall] {
         &self.walls
     }
-    /// Walls placed at the current time.
-    pub fn posed_walls(&self) -> &[PosedWall] {
-        &self.posed
+    /// Wall `w` placed at the current time (`None` for an unknown wall): the same
+    /// posed wall, bit for bit, that the step uses.
+    pub fn posed_wall(&self, w: usize) -> Option<PosedWall> {
+        let wall = self.walls.get(w)?;
+        let mut posed = PosedWall::default();
+        wall.pose_at(self.state.time_s, &mut posed);
+        Some(posed)
     }
     /// The state.
     pub fn state(&self) -> &WorldState {
@@ -1591,9 +779,15 @@ impl World {
     pub fn skin_m(&self) -> f64 {
         self.skin_m
     }
-    /// World angular velocity of body i.
+    /// World angular velocity of body i, R (L_b / I) from the state: what the step
+    /// computes after each kick.
     pub fn angular_velocity(&self, i: usize) -> DVec3 {
-        self.omega[i]
+        let b = &self.state.bodies;
+        angular_velocity(
+            b.rotation[i],
+            b.angular_momentum_body[i],
+            b.inertia_kg_m2[i],
+        )
     }
     /// Number of live feature contacts (body-body, body-wall).
     pub fn contact_counts(&self) -> (usize, usize) {
@@ -1772,28 +966,21 @@ impl World {
             .collect();
         self.state = state;
         self.shape_faces = shape_faces;
-        self.cores_stale = true;
-        self.adjacency_stale = true;
+        self.mark_changed();
         self.update_skin();
-        self.check_time_step()?;
-        self.pose_walls();
-        self.omega = self.compute_omega();
-        Ok(())
+        self.check_time_step()
     }
 }
 
 /// Takes body i out of the run: inactive, at rest, no force (it keeps its index and its
 /// last pose). The one place that does it, for a body that left the domain, a rigid rock
 /// replaced by its elements and a removed body.
-fn deactivate(b: &mut Bodies, omega: &mut [DVec3], i: usize) {
+pub(crate) fn deactivate(b: &mut Bodies, i: usize) {
     b.active[i] = false;
     b.velocity[i] = DVec3::ZERO;
     b.angular_momentum_body[i] = DVec3::ZERO;
     b.force[i] = DVec3::ZERO;
     b.torque[i] = DVec3::ZERO;
-    if let Some(w) = omega.get_mut(i) {
-        *w = DVec3::ZERO;
-    }
 }
 
 /// Checks that the pair lists of a restored state only name bodies, walls and triangles

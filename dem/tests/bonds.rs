@@ -7,7 +7,7 @@ mod common;
 mod kuhn;
 
 use glam::DVec3;
-use krossa_dem::{DemConfig, World};
+use krossa_dem::{Backend, CpuBackend, DemConfig, World};
 use krossa_fracture::{BondMaterial, SpringLaw};
 use krossa_geometry::TetMesh;
 
@@ -28,11 +28,8 @@ fn config(dt: f64) -> DemConfig {
     }
 }
 
-fn pool() -> rayon::ThreadPool {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap()
+fn cpu() -> CpuBackend {
+    CpuBackend::new(1).unwrap()
 }
 
 fn total_momentum(w: &World) -> (DVec3, DVec3) {
@@ -79,9 +76,9 @@ fn bonded_rock_flies_rigidly() {
     );
     let d0 = (w.bodies().position[47] - w.bodies().position[0]).length();
     let (p0, l0) = total_momentum(&w);
-    let pool = pool();
+    let mut cpu = cpu();
     for _ in 0..2000 {
-        w.step(&pool).unwrap();
+        cpu.advance(&mut w, 1).unwrap();
     }
     let (p1, l1) = total_momentum(&w);
     let totals = w.bonds().unwrap().totals();
@@ -123,10 +120,10 @@ fn broken_bond_releases_g_ic_and_hands_over_to_contact() {
     w.set_velocity(0, -15.0 * n, DVec3::ZERO);
     w.set_velocity(1, 15.0 * n, DVec3::ZERO);
     let e0 = w.kinetic_energy();
-    let pool = pool();
+    let mut cpu = cpu();
     let mut steps = 0;
     while w.bonds().unwrap().is_bonded(0, 1) {
-        w.step(&pool).unwrap();
+        cpu.advance(&mut w, 1).unwrap();
         steps += 1;
         assert!(steps < 100_000, "bond never broke");
     }
@@ -145,7 +142,7 @@ fn broken_bond_releases_g_ic_and_hands_over_to_contact() {
     w.set_velocity(1, -0.5 * n, DVec3::ZERO);
     let mut touched = false;
     for _ in 0..200_000 {
-        w.step(&pool).unwrap();
+        cpu.advance(&mut w, 1).unwrap();
         touched |= w.contact_counts().0 > 0;
         let v_rel = (w.bodies().velocity[1] - w.bodies().velocity[0]).dot(n);
         if touched && v_rel > 0.0 {
@@ -209,19 +206,19 @@ fn checkpoint_carries_bonds() {
             DVec3::ZERO,
         );
     }
-    let pool = pool();
+    let mut cpu = cpu();
     for _ in 0..150 {
-        w.step(&pool).unwrap();
+        cpu.advance(&mut w, 1).unwrap();
     }
     assert!(w.bonds().unwrap().totals().onsets > 0);
     let bytes = w.checkpoint_bytes().unwrap();
     let mut restored = w.clone();
     for _ in 0..150 {
-        w.step(&pool).unwrap();
+        cpu.advance(&mut w, 1).unwrap();
     }
     restored.restore_checkpoint(&bytes).unwrap();
     for _ in 0..150 {
-        restored.step(&pool).unwrap();
+        cpu.advance(&mut restored, 1).unwrap();
     }
     assert!(w.state() == restored.state());
     assert!(w.bonds().unwrap().totals().broken_faces > 0);
@@ -247,9 +244,9 @@ fn break_rock_conserves_momentum() {
     cfg.allow_unstable_time_step = true;
     let mut w = World::new(cfg, vec![], vec![body]).unwrap();
     let mesh_body = w.to_body_frame(0, &mesh);
-    let pool = pool();
+    let mut cpu = cpu();
     for _ in 0..50 {
-        w.step(&pool).unwrap();
+        cpu.advance(&mut w, 1).unwrap();
     }
     let (p0, l0) = total_momentum(&w);
     let range = w.break_rock(0, &mesh_body, R_D, RHO, &law(1e-5)).unwrap();

@@ -6,7 +6,7 @@ mod common;
 use common::*;
 use glam::{DQuat, DVec3};
 use krossa_contact::WallMesh;
-use krossa_dem::{BodyInit, DemConfig, Wall, WallMotion, World};
+use krossa_dem::{Backend, BodyInit, CpuBackend, DemConfig, Wall, WallMotion, World};
 
 const R: f64 = 5e-4;
 const RHO: f64 = 2700.0;
@@ -30,12 +30,9 @@ fn collide(a: [DVec3; 4], b: [DVec3; 4]) -> (f64, usize) {
     let mut w = World::new(cfg, vec![], vec![ba, bb]).unwrap();
     let approach = w.bodies().velocity[0].z - w.bodies().velocity[1].z;
     let (mut touched, mut max_contacts) = (false, 0);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap();
+    let mut cpu = CpuBackend::new(1).unwrap();
     for _ in 0..200_000 {
-        w.step(&pool).unwrap();
+        cpu.advance(&mut w, 1).unwrap();
         let n = w.contact_counts().0;
         max_contacts = max_contacts.max(n);
         touched |= n > 0;

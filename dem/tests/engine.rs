@@ -26,13 +26,10 @@ fn free_tumbling_body_conserves_momentum_and_energy() {
     let mut w = World::new(cfg, vec![], vec![body]).unwrap();
     let l0 = w.angular_momentum(0);
     let e0 = w.kinetic_energy();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap();
+    let mut cpu = CpuBackend::new(1).unwrap();
     let mut worst_e: f64 = 0.0;
     for _ in 0..100_000 {
-        w.step(&pool).unwrap();
+        cpu.advance(&mut w, 1).unwrap();
         worst_e = worst_e.max(((w.kinetic_energy() - e0) / e0).abs());
     }
     let drift = (w.angular_momentum(0) - l0).length() / l0.length();
@@ -136,6 +133,47 @@ fn one_and_two_threads_are_bit_identical() {
     assert_eq!(a.checkpoint_bytes().unwrap(), b.checkpoint_bytes().unwrap());
 }
 
+/// The backend's scratch never changes a result: a world stepped by one backend in one
+/// call, by a backend that steps another world (and a clone of this one) in between, and
+/// by a fresh backend half way, with bodies added between calls, ends bit-identical.
+#[test]
+fn backend_scratch_never_changes_a_result() {
+    let mut s = pour_scenario(40, ShapeKind::Tetrahedron);
+    s.feed[0].velocity_m_s = DVec3::new(0.0, 0.0, -0.5);
+    let extra = || {
+        vec![box_body(
+            DVec3::splat(0.004),
+            DVec3::new(0.04, 0.04, 0.19),
+            2700.0,
+            5e-4,
+        )]
+    };
+    let mut reference = build_world(&s).unwrap();
+    let mut cpu = CpuBackend::new(2).unwrap();
+    cpu.advance(&mut reference, 4000).unwrap();
+    reference.add_bodies(extra()).unwrap();
+    cpu.advance(&mut reference, 4000).unwrap();
+
+    let mut other = build_world(&pour_scenario(20, ShapeKind::Icosahedron)).unwrap();
+    let mut w = build_world(&s).unwrap();
+    let mut shared = CpuBackend::new(2).unwrap();
+    for _ in 0..5 {
+        shared.advance(&mut w, 800).unwrap();
+        shared.advance(&mut other, 7).unwrap();
+    }
+    w.add_bodies(extra()).unwrap();
+    let mut twin = w.clone();
+    shared.advance(&mut twin, 11).unwrap();
+    shared.advance(&mut w, 1500).unwrap();
+    CpuBackend::new(1).unwrap().advance(&mut w, 2500).unwrap();
+    let (cb, cw) = reference.contact_counts();
+    assert!(cb > 0 && cw > 0, "the test must exercise contacts");
+    assert_eq!(
+        reference.checkpoint_bytes().unwrap(),
+        w.checkpoint_bytes().unwrap()
+    );
+}
+
 /// Checkpoint → restore into a fresh world → continue equals the uninterrupted run, bit
 /// for bit (positions, contact histories, pair lists, sample sums).
 #[test]
@@ -224,11 +262,8 @@ fn nan_state_is_an_error() {
     let a = box_body(DVec3::splat(0.01), DVec3::ZERO, 2700.0, 5e-4);
     let mut w = World::new(free_config(1e-7), vec![], vec![a]).unwrap();
     w.set_velocity(0, DVec3::new(f64::NAN, 0.0, 0.0), DVec3::ZERO);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap();
-    match w.step(&pool) {
+    let mut cpu = CpuBackend::new(1).unwrap();
+    match cpu.advance(&mut w, 1) {
         Err(DemError::NonFinite { body: 0, step: 1 }) => {}
         other => panic!("expected NonFinite, got {other:?}"),
     }

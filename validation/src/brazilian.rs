@@ -43,7 +43,7 @@ use std::time::Instant;
 
 use glam::DVec3;
 use krossa_contact::{Material, WallMesh};
-use krossa_dem::{DemConfig, Wall, WallMotion, World};
+use krossa_dem::{Backend, CpuBackend, DemConfig, Wall, WallMotion, World};
 use krossa_fracture::{BondMaterial, FragmentTracker, OnsetMode, SpringPhase};
 use krossa_geometry::tet_incentre;
 use serde::{Deserialize, Serialize};
@@ -603,10 +603,7 @@ pub fn run_brazilian(
     let elements = world.bodies().len();
     let masses = world.bodies().mass_kg.clone();
     let radius = 0.5 * cfg.diameter_m;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(cfg.threads)
-        .build()
-        .map_err(|e| ValidationError::NoResult(format!("thread pool: {e}")))?;
+    let mut cpu = CpuBackend::new(cfg.threads)?;
     let mut curve = Vec::new();
     let (mut peak, mut peak_disp, mut ratio) = (0.0f64, 0.0, f64::NAN);
     let mut census_at_peak = census(&world, radius, 0.0, 0.0);
@@ -617,9 +614,7 @@ pub fn run_brazilian(
     let mut failed = false;
     let mut max_force = 0.0f64;
     loop {
-        for _ in 0..cfg.sample_every_steps {
-            world.step(&pool)?;
-        }
+        cpu.advance(&mut world, cfg.sample_every_steps as u64)?;
         steps += cfg.sample_every_steps as u64;
         let loads = world.take_wall_samples().unwrap_or_default();
         let force = match loads.as_slice() {

@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use glam::{DQuat, DVec3};
-use krossa_dem::{BodyInit, DemConfig, World};
+use krossa_dem::{Backend, BodyInit, CpuBackend, DemConfig, World};
 
 /// Corners of a regular tetrahedron of edge `edge`, centroid at `c`, one face down
 /// (z = c.z − h/4), apex up, turned by `turn` about z.
@@ -75,13 +75,7 @@ pub fn soft_config(lo: f64, hi: f64) -> DemConfig {
     }
 }
 
-/// Runs `steps` steps on a single-threaded pool.
+/// Runs `steps` steps on a single-threaded CPU backend.
 pub fn run(world: &mut World, steps: u64) {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap();
-    for _ in 0..steps {
-        world.step(&pool).unwrap();
-    }
+    CpuBackend::new(1).unwrap().advance(world, steps).unwrap();
 }
