@@ -313,7 +313,7 @@ pub fn calibrate_proportional(
         if step.relative_error.abs() <= tolerance {
             return Ok(steps);
         }
-        if !(sigma > 0.0) {
+        if sigma.is_nan() || sigma <= 0.0 {
             return Err(ValidationError::NoResult(format!(
                 "calibration to {target_pa:.4e} Pa: no strength measured at {x:.4e}"
             )));
