@@ -422,9 +422,12 @@ pub enum Refinement {
     Speed,
 }
 
-/// (rings, layers) of the mesh study, coarsest first: one family with the element aspect
-/// (t/layers)/(R/rings) = 2 throughout, 576 to 4608 elements (element volume 8× apart).
-pub const MESH_LEVELS: [(usize, usize); 4] = [(4, 2), (5, 2), (6, 3), (8, 4)];
+/// (rings, layers) of the mesh study, coarsest first: 576, 900, 1944 and 2646 elements
+/// (the default disc), element volume 4.6× apart from coarsest to finest, aspect
+/// (t/layers)/(R/rings) 2, 2.5, 2 and 2.3. Finer discs of this family do not fit the
+/// default r_d = 0.5 mm: (8, 4) has a smallest inradius of 0.48 mm, and a smaller r_d
+/// would change the bond stiffness E_b/(2 r_d), i.e. the material.
+pub const MESH_LEVELS: [(usize, usize); 4] = [(4, 2), (5, 2), (6, 3), (7, 3)];
 
 /// Runs the Brazilian test at each refinement level (coarsest first) and tabulates the
 /// peak force against the finest run. `on_run(k, config)` is called before run k.
@@ -434,6 +437,18 @@ pub fn run_convergence(
     mut on_run: impl FnMut(usize, &BrazilianConfig),
 ) -> Result<Vec<ConvergenceRow>> {
     let mut runs = Vec::new();
+    if refinement == Refinement::Mesh {
+        // Every level is checked before the first runs, so a level the disc cannot take
+        // fails the study at once, not after the coarser runs.
+        for (rings, layers) in MESH_LEVELS {
+            BrazilianConfig {
+                rings,
+                layers,
+                ..cfg.clone()
+            }
+            .validate()?;
+        }
+    }
     match refinement {
         Refinement::TimeStep => {
             // The reference is a quarter of the stable estimate (unless a step is given),

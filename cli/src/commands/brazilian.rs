@@ -21,7 +21,7 @@ use std::path::{Path, PathBuf};
 pub enum ConvergenceArg {
     /// dt ∈ {4, 2, 1, 0.5} × the reference step.
     Dt,
-    /// Four element sizes (576 to 4608 elements, one aspect ratio).
+    /// Four element sizes (576 to 2646 elements, element volume 4.6x apart).
     Mesh,
     /// Platen speed 1, ½, ¼ × the configured speed.
     Speed,
