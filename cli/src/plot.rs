@@ -530,6 +530,8 @@ pub struct PolygonMap {
     pub polygons: Vec<(Vec<(f64, f64)>, RGBColor)>,
     /// Legend entries `(colour, text)`.
     pub legend: Vec<(RGBColor, String)>,
+    /// The view `[x0, x1, y0, y1]` (widened to equal scale); `None`: all polygons.
+    pub window: Option<[f64; 4]>,
 }
 
 impl Plot for PolygonMap {
@@ -537,14 +539,20 @@ impl Plot for PolygonMap {
     where
         DB::ErrorType: 'static,
     {
-        let (mut x0, mut x1) = bounds(
-            self.polygons.iter().flat_map(|p| p.0.iter().map(|q| q.0)),
-            false,
-        );
-        let (mut y0, mut y1) = bounds(
-            self.polygons.iter().flat_map(|p| p.0.iter().map(|q| q.1)),
-            false,
-        );
+        let (mut x0, mut x1, mut y0, mut y1) = match self.window {
+            Some([a, b, c, d]) => (a, b, c, d),
+            None => {
+                let (x0, x1) = bounds(
+                    self.polygons.iter().flat_map(|p| p.0.iter().map(|q| q.0)),
+                    false,
+                );
+                let (y0, y1) = bounds(
+                    self.polygons.iter().flat_map(|p| p.0.iter().map(|q| q.1)),
+                    false,
+                );
+                (x0, x1, y0, y1)
+            }
+        };
         // Equal scale: widen the narrower range to the plot area's aspect (about 1.9:1
         // after the labels and the legend).
         let aspect = 1.75;

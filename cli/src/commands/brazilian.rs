@@ -247,8 +247,18 @@ fn crack_picture(out: &mut OutDir, cfg: &BrazilianConfig, r: &BrazilianResult) -
     order.sort_by(|&a, &b| r.final_elements[a].z_m.total_cmp(&r.final_elements[b].z_m));
     let grey = RGBColor(190, 190, 190);
     let colour = |rank: usize| PALETTE.get(rank).copied().unwrap_or(grey);
+    // The view: the disc and a margin of a quarter diameter; elements flung farther are
+    // left out of the picture and counted in the legend.
+    let half = 0.75 * cfg.diameter_m * 1e3;
+    let inside = |p: &[f64; 2]| p[0].abs() * 1e3 <= half && p[1].abs() * 1e3 <= half;
+    let mut outside = 0usize;
     let polygons = order
         .iter()
+        .filter(|&&i| {
+            let keep = r.final_elements[i].polygon_m.iter().all(inside);
+            outside += usize::from(!keep);
+            keep
+        })
         .map(|&i| {
             let e = &r.final_elements[i];
             (
@@ -278,6 +288,12 @@ fn crack_picture(out: &mut OutDir, cfg: &BrazilianConfig, r: &BrazilianResult) -
             format!("{} smaller fragments", r.fragments - PALETTE.len()),
         ));
     }
+    if outside > 0 {
+        legend.push((
+            RGBColor(255, 255, 255),
+            format!("{outside} elements flung out of this view"),
+        ));
+    }
     render(
         out,
         "crack_pattern",
@@ -293,6 +309,7 @@ fn crack_picture(out: &mut OutDir, cfg: &BrazilianConfig, r: &BrazilianResult) -
             y_label: "y (mm), the loading axis".into(),
             polygons,
             legend,
+            window: Some([-half, half, -half, half]),
         },
     )
 }

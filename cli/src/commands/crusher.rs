@@ -571,6 +571,7 @@ fn chamber_picture(crusher: &Crusher, world: &World, out: &Path) -> Result<()> {
             (viridis(0.0), "slow / no wear".into()),
             (viridis(1.0), format!("{v_max:.2} m/s / {w_max:.3e} J/m²")),
         ],
+        window: None,
     };
     let mut dir = OutDir::new(out)?;
     render(&mut dir, "chamber", &map)?;
