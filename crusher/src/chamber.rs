@@ -18,6 +18,12 @@
 //! falls with the mantle's height because the mantle widens downwards; the throw rises
 //! with the tilt), to [`SETTING_TOLERANCE_M`].
 //!
+//! **STL liners.** [`Profile::from_liner_mesh`] turns a liner surface into the profile the
+//! gap is computed on (its envelope at every vertex height and a uniform sampling), and
+//! refuses a surface that is not axisymmetric within max(2 mm, 2 %); the walls are then
+//! the STL triangles ([`liner_wall_mesh`]), so the settings are exact for a liner that is
+//! a surface of revolution and approximate (by the facets' chord) otherwise.
+//!
 //! **Invariant:** a [`Chamber`] that was built has liners that do not cross, a gap > 0
 //! everywhere along the mantle and the CSS and throw asked within
 //! [`SETTING_TOLERANCE_M`].

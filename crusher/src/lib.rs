@@ -2,7 +2,8 @@
 //!
 //! This crate owns the machine around the DEM: the crushing chamber (mantle and concave
 //! as surfaces of revolution from (r, z) profiles — the built-in parametric coarse
-//! chamber of a Hydrocone-class crusher or a CSV profile — and the top-bearing spider),
+//! chamber of a Hydrocone-class crusher or a CSV profile — or STL liner surfaces whose
+//! envelope profiles give the settings, and the top-bearing spider),
 //! the set-ups (Hydrocone: pivot above the head; Symons: pivot below), the mantle's
 //! precession as a `dem` kinematic wall ([`krossa_dem::WallMotion::Precession`]), the
 //! settings the motion gives (CSS and OSS from the posed liners, [`chamber`]), the
