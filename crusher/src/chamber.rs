@@ -21,8 +21,9 @@
 //! **STL liners.** [`Profile::from_liner_mesh`] turns a liner surface into the profile the
 //! gap is computed on (its envelope at every vertex height and a uniform sampling), and
 //! refuses a surface that is not axisymmetric within max(2 mm, 2 %); the walls are then
-//! the STL triangles ([`liner_wall_mesh`]), so the settings are exact for a liner that is
-//! a surface of revolution and approximate (by the facets' chord) otherwise.
+//! the STL triangles ([`liner_wall_mesh`]). For an n-facet surface of revolution the
+//! settings are exact up to the facets' chord sag r (1 − cos π/n) (0.36 mm at r = 1.5 m,
+//! n = 144).
 //!
 //! **Invariant:** a [`Chamber`] that was built has liners that do not cross, a gap > 0
 //! everywhere along the mantle and the CSS and throw asked within
