@@ -20,22 +20,15 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 /// The demo shortened to `duration` s of a 30 kg/s feed (rigid rocks falling: cheap),
-/// with a checkpoint every 0.04 s.
+/// with a checkpoint and a frame every 0.04 s. Edited as a parsed scenario, so no edit
+/// can silently miss.
 fn short(duration: f64) -> String {
-    for pattern in [
-        "duration_s = 4.0",
-        "mass_rate_kg_s = 4.0",
-        "checkpoint_interval_s = 1.0",
-    ] {
-        assert!(DEMO.contains(pattern), "the demo scenario lost `{pattern}`");
-    }
-    DEMO.replace("duration_s = 4.0", &format!("duration_s = {duration}"))
-        .replace("mass_rate_kg_s = 4.0", "mass_rate_kg_s = 30.0")
-        .replace(
-            "checkpoint_interval_s = 1.0",
-            "checkpoint_interval_s = 0.04",
-        )
-        .replace("vtk_interval_s = 0.1", "vtk_interval_s = 0.04")
+    let mut s = krossa_crusher::CrusherScenario::from_toml(DEMO).unwrap();
+    s.duration_s = duration;
+    s.feed.mass_rate_kg_s = 30.0;
+    s.output.checkpoint_interval_s = Some(0.04);
+    s.output.vtk_interval_s = Some(0.04);
+    toml::to_string(&s).unwrap()
 }
 
 fn run_ok(args: &[&str]) -> String {
@@ -162,7 +155,9 @@ fn info_run_resume_and_shaft() {
     }
     // Resuming with another scenario is refused.
     let other = dir.join("other.toml");
-    std::fs::write(&other, short(0.08).replace("seed = 1", "seed = 2")).unwrap();
+    let mut seed2 = krossa_crusher::CrusherScenario::from_toml(&short(0.08)).unwrap();
+    seed2.seed = 2;
+    std::fs::write(&other, toml::to_string(&seed2).unwrap()).unwrap();
     let out = krossa()
         .args([
             "crusher",

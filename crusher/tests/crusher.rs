@@ -3,7 +3,7 @@
 //! and bad input.
 
 use glam::DVec3;
-use krossa_crusher::{Crusher, CrusherScenario, MANTLE};
+use krossa_crusher::{AngularDistribution, Crusher, CrusherScenario, MANTLE};
 use krossa_dem::{CpuBackend, DemError, RunDriver, RunSink, Schedule, WallLoad, World};
 use std::f64::consts::TAU;
 use std::path::Path;
@@ -145,22 +145,18 @@ impl RunSink for Recorder {
 }
 
 /// A short, fast feed scenario: the demo with a 30 kg/s feed into a 60° sector at 90°,
-/// 0.12 s (rigid rocks only: none reaches the chamber yet).
+/// `duration` s (rigid rocks only: none reaches the chamber yet), a checkpoint every
+/// 0.06 s. Edited as a parsed scenario, so no edit can silently miss.
 fn feed_scenario(duration: f64) -> String {
-    for pattern in [
-        "duration_s = 4.0",
-        "mass_rate_kg_s = 4.0",
-        "checkpoint_interval_s = 1.0",
-    ] {
-        assert!(DEMO.contains(pattern), "the demo scenario lost `{pattern}`");
-    }
-    DEMO.replace("duration_s = 4.0", &format!("duration_s = {duration}"))
-        .replace("mass_rate_kg_s = 4.0", "mass_rate_kg_s = 30.0")
-        .replace("width_deg = 180.0", "width_deg = 60.0")
-        .replace(
-            "checkpoint_interval_s = 1.0",
-            "checkpoint_interval_s = 0.06",
-        )
+    let mut s = CrusherScenario::from_toml(DEMO).unwrap();
+    s.duration_s = duration;
+    s.feed.mass_rate_kg_s = 30.0;
+    s.feed.distribution = AngularDistribution::Sector {
+        center_deg: 90.0,
+        width_deg: 60.0,
+    };
+    s.output.checkpoint_interval_s = Some(0.06);
+    toml::to_string(&s).unwrap()
 }
 
 fn run(text: &str, threads: usize, resume: Option<&[u8]>) -> (Recorder, World) {

@@ -332,13 +332,15 @@ impl World {
         &mut self,
         bodies: Vec<BodyInit>,
     ) -> Result<std::ops::Range<usize>, DemError> {
-        self.mark_changed();
         let range = self.push_bodies(bodies)?;
         self.settle_new_bodies(range.start)?;
         Ok(range)
     }
 
+    /// Pushes bodies; the world takes a new revision first, so that a push that fails half
+    /// way leaves no backend trusting its derived data.
     fn push_bodies(&mut self, bodies: Vec<BodyInit>) -> Result<std::ops::Range<usize>, DemError> {
+        self.mark_changed();
         let first = self.state.bodies.len();
         for (k, init) in bodies.into_iter().enumerate() {
             self.push_body(init).map_err(|e| match e {
@@ -356,7 +358,6 @@ impl World {
     /// from index `first` on: the pair lists and forces by the CPU reference code, serially
     /// ([`crate::cpu`]), so the state is complete whichever backend steps the world next.
     fn settle_new_bodies(&mut self, first: usize) -> Result<(), DemError> {
-        self.mark_changed();
         self.update_skin();
         self.check_time_step()?;
         crate::cpu::settle(self, first)

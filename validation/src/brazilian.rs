@@ -25,8 +25,11 @@
 //! peak (coarse disc, σ̄ = 9 MPa with C and G_c scaled: linear to 15.4 kN, a drop to
 //! 13.3 kN, then spikes to 18.1 kN with kinetic/elastic energy 0.5; a 75 % rule took the
 //! spike, 9.20 MPa, the 90 % rule takes the failure, 7.83 MPa, at kinetic/elastic 1e-3).
-//! The rising part of the curve is smooth to well under 1 % per sample, so 90 % does not
-//! stop on noise.
+//! The margin is thin: before the peak the curves measured dip below their running
+//! maximum by at most 6.5 % (the default disc, at 0.89 mm of approach, a third of the
+//! way to its peak), elsewhere by 0.04–2.3 % (coarse and default discs, several
+//! strengths), so a dip of more than 10 % before the failure would freeze the peak too
+//! early.
 //!
 //! **Failure census** ([`FailureCensus`]): at the peak, at the failure sample, and at the
 //! end, the node springs that have reached

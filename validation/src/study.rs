@@ -51,6 +51,35 @@ fn bracket_text(steps: &[CalibrationStep]) -> String {
         .join(", ")
 }
 
+impl CalibrationStep {
+    fn new(parameter: f64, tensile_strength_pa: f64, target_pa: f64) -> Self {
+        Self {
+            parameter,
+            tensile_strength_pa,
+            relative_error: (tensile_strength_pa - target_pa) / target_pa,
+        }
+    }
+}
+
+/// The inputs every calibration search checks: a finite target > 0 and a finite start > 0.
+fn check_search(target_pa: f64, start: f64) -> Result<()> {
+    if !(target_pa.is_finite() && target_pa > 0.0) {
+        return Err(ValidationError::InvalidParameter {
+            key: "calibrate_to_pa",
+            value: target_pa,
+            expected: "a finite tensile strength > 0".into(),
+        });
+    }
+    if !(start.is_finite() && start > 0.0) {
+        return Err(ValidationError::InvalidParameter {
+            key: "start",
+            value: start,
+            expected: "a finite parameter value > 0".into(),
+        });
+    }
+    Ok(())
+}
+
 /// Bracketing + Illinois calibration of `parameter` so that `strength(parameter)` =
 /// `target_pa` within `tolerance` (relative), from `start`, at most `max_runs`
 /// evaluations. Returns every evaluation; the last one meets the tolerance.
@@ -67,28 +96,10 @@ pub fn calibrate_bracketed(
     max_runs: usize,
     mut strength: impl FnMut(f64) -> Result<f64>,
 ) -> Result<Vec<CalibrationStep>> {
-    if !(target_pa.is_finite() && target_pa > 0.0) {
-        return Err(ValidationError::InvalidParameter {
-            key: "calibrate_to_pa",
-            value: target_pa,
-            expected: "a finite tensile strength > 0".into(),
-        });
-    }
-    if !(start.is_finite() && start > 0.0) {
-        return Err(ValidationError::InvalidParameter {
-            key: "start",
-            value: start,
-            expected: "a finite parameter value > 0".into(),
-        });
-    }
+    check_search(target_pa, start)?;
     let mut steps: Vec<CalibrationStep> = Vec::new();
     let mut eval = |x: f64, steps: &mut Vec<CalibrationStep>| -> Result<CalibrationStep> {
-        let s = strength(x)?;
-        let step = CalibrationStep {
-            parameter: x,
-            tensile_strength_pa: s,
-            relative_error: (s - target_pa) / target_pa,
-        };
+        let step = CalibrationStep::new(x, strength(x)?, target_pa);
         steps.push(step);
         Ok(step)
     };
@@ -268,7 +279,8 @@ pub const PROPORTIONAL_RANGE: f64 = 16.0;
 /// [`CalibrationScaling::Similar`] family). Until the target is bracketed, x_{k+1} =
 /// σ_target / r with r = σ_t/x of the run so far nearest the target (a local proportional
 /// model; its factor on x_k clamped to [1/4, 4]; for σ_t ∝ x^p a step shrinks the error by
-/// about |1 − p|, p ≈ 1.1 on the discs measured). Once runs lie on both sides, a secant
+/// about |1 − p|; p ≈ 1.1 on the coarse disc, 0.9 on the default disc between σ̄ = 6 and
+/// 15 MPa). Once runs lie on both sides, a secant
 /// step inside the tightest bracket, kept 10 % of its width off the ends: σ_t(x) is
 /// non-decreasing but can rise in steps (on the default disc 7.56 → 8.20 MPa between
 /// σ̄ = 9.68 and 9.92 MPa), which this closes in on. A proposal that repeats a tried x is
@@ -286,29 +298,12 @@ pub fn calibrate_proportional(
     max_runs: usize,
     mut strength: impl FnMut(f64) -> Result<f64>,
 ) -> Result<Vec<CalibrationStep>> {
-    if !(target_pa.is_finite() && target_pa > 0.0) {
-        return Err(ValidationError::InvalidParameter {
-            key: "calibrate_to_pa",
-            value: target_pa,
-            expected: "a finite tensile strength > 0".into(),
-        });
-    }
-    if !(start.is_finite() && start > 0.0) {
-        return Err(ValidationError::InvalidParameter {
-            key: "start",
-            value: start,
-            expected: "a finite parameter value > 0".into(),
-        });
-    }
+    check_search(target_pa, start)?;
     let mut steps: Vec<CalibrationStep> = Vec::new();
     let mut x = start;
     while steps.len() < max_runs {
-        let sigma = strength(x)?;
-        let step = CalibrationStep {
-            parameter: x,
-            tensile_strength_pa: sigma,
-            relative_error: (sigma - target_pa) / target_pa,
-        };
+        let step = CalibrationStep::new(x, strength(x)?, target_pa);
+        let sigma = step.tensile_strength_pa;
         steps.push(step);
         if step.relative_error.abs() <= tolerance {
             return Ok(steps);

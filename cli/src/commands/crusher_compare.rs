@@ -63,54 +63,18 @@ fn read_case(dir: &Path) -> Result<Case> {
     })
 }
 
-/// The side-by-side row of one case.
+/// The side-by-side row of one case: its name and its run's summary (`compare.json`
+/// holds one per case, the summary's keys beside `case`).
 #[derive(Debug, Clone, Serialize)]
-pub struct CompareRow {
+pub struct CompareRow<'a> {
     /// Case (directory name).
-    pub case: String,
-    /// Mean mantle power (W).
-    pub mean_power_w: f64,
-    /// Discharge rate (kg/s).
-    pub throughput_kg_s: f64,
-    /// Specific energy (kWh/t).
-    pub specific_energy_kwh_t: f64,
-    /// P80 (m).
-    pub p80_m: Option<f64>,
-    /// Stress PSD peak at n_ecc over the median in 1–20 Hz.
-    pub stress_psd_peak_ratio: Option<f64>,
-    /// Horizontal-force PSD peak ratio.
-    pub force_psd_peak_ratio: Option<f64>,
-    /// Miner damage of one year (detail 160).
-    pub damage_one_year: Option<f64>,
-    /// Life (years).
-    pub life_years: Option<f64>,
-    /// Damage per processed tonne.
-    pub damage_per_tonne: Option<f64>,
-    /// Bodies lost.
-    pub bodies_lost: u64,
-    /// Mass-balance error.
-    pub mass_balance_error: f64,
+    pub case: &'a str,
+    /// The run's `summary.json`.
+    #[serde(flatten)]
+    pub summary: &'a CrusherSummary,
 }
 
-fn row(c: &Case) -> CompareRow {
-    let s = &c.summary;
-    CompareRow {
-        case: c.name.clone(),
-        mean_power_w: s.mean_power_w,
-        throughput_kg_s: s.throughput_kg_s,
-        specific_energy_kwh_t: s.specific_energy_kwh_t,
-        p80_m: s.p80_m,
-        stress_psd_peak_ratio: s.stress_psd_peak_ratio,
-        force_psd_peak_ratio: s.force_psd_peak_ratio,
-        damage_one_year: s.damage_one_year,
-        life_years: s.life_years,
-        damage_per_tonne: s.damage_per_tonne,
-        bodies_lost: s.bodies_lost,
-        mass_balance_error: s.mass_balance_error,
-    }
-}
-
-fn markdown(rows: &[CompareRow]) -> String {
+fn markdown(rows: &[CompareRow<'_>]) -> String {
     let opt = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map_or("-".to_string(), f);
     let mut md = String::from("|");
     for r in rows {
@@ -121,7 +85,7 @@ fn markdown(rows: &[CompareRow]) -> String {
         md += "---|";
     }
     md.push('\n');
-    let mut line = |label: &str, f: &dyn Fn(&CompareRow) -> String| {
+    let mut line = |label: &str, f: &dyn Fn(&CompareRow<'_>) -> String| {
         md += &format!("| {label} |");
         for r in rows {
             md += &format!(" {} |", f(r));
@@ -129,35 +93,35 @@ fn markdown(rows: &[CompareRow]) -> String {
         md.push('\n');
     };
     line("mean power (kW)", &|r| {
-        format!("{:.3}", r.mean_power_w * 1e-3)
+        format!("{:.3}", r.summary.mean_power_w * 1e-3)
     });
     line("throughput (kg/s)", &|r| {
-        format!("{:.2}", r.throughput_kg_s)
+        format!("{:.2}", r.summary.throughput_kg_s)
     });
     line("specific energy (kWh/t)", &|r| {
-        format!("{:.4}", r.specific_energy_kwh_t)
+        format!("{:.4}", r.summary.specific_energy_kwh_t)
     });
     line("P80 (mm)", &|r| {
-        opt(r.p80_m, &|p| format!("{:.1}", p * 1e3))
+        opt(r.summary.p80_m, &|p| format!("{:.1}", p * 1e3))
     });
     line("stress PSD peak / median at n_ecc", &|r| {
-        opt(r.stress_psd_peak_ratio, &|v| format!("{v:.1}"))
+        opt(r.summary.stress_psd_peak_ratio, &|v| format!("{v:.1}"))
     });
     line("force PSD peak / median at n_ecc", &|r| {
-        opt(r.force_psd_peak_ratio, &|v| format!("{v:.1}"))
+        opt(r.summary.force_psd_peak_ratio, &|v| format!("{v:.1}"))
     });
     line("D, one year (detail 160)", &|r| {
-        opt(r.damage_one_year, &|v| format!("{v:.3e}"))
+        opt(r.summary.damage_one_year, &|v| format!("{v:.3e}"))
     });
     line("life (years)", &|r| {
-        opt(r.life_years, &|v| format!("{v:.3e}"))
+        opt(r.summary.life_years, &|v| format!("{v:.3e}"))
     });
     line("D per processed tonne", &|r| {
-        opt(r.damage_per_tonne, &|v| format!("{v:.3e}"))
+        opt(r.summary.damage_per_tonne, &|v| format!("{v:.3e}"))
     });
-    line("bodies lost", &|r| r.bodies_lost.to_string());
+    line("bodies lost", &|r| r.summary.bodies_lost.to_string());
     line("mass balance error", &|r| {
-        format!("{:.2e}", r.mass_balance_error)
+        format!("{:.2e}", r.summary.mass_balance_error)
     });
     md
 }
@@ -171,7 +135,13 @@ pub fn compare_dirs(a: &Path, b: &Path, out: &Path) -> Result<String> {
             cases[0].name
         );
     }
-    let rows: Vec<CompareRow> = cases.iter().map(row).collect();
+    let rows: Vec<CompareRow<'_>> = cases
+        .iter()
+        .map(|c| CompareRow {
+            case: &c.name,
+            summary: &c.summary,
+        })
+        .collect();
     let md = markdown(&rows);
     let mut dir = OutDir::new(out)?;
     dir.add("compare.md", &md)?;
@@ -317,49 +287,47 @@ pub fn compare_dirs(a: &Path, b: &Path, out: &Path) -> Result<String> {
     )?;
     // Power and hold-up over time.
     let cols = |c: &Case, name: &str| -> Result<Vec<f64>> { Ok(c.chamber.column(name)?.to_vec()) };
-    let mut power = Vec::new();
-    for c in &cases {
-        let t = cols(c, "time_s")?;
-        let p: Vec<f64> = cols(c, "power_w")?.iter().map(|v| v * 1e-3).collect();
-        let h = cols(c, "holdup_kg")?;
-        power.push((c.name.clone(), t, p, h));
+    // Power and hold-up against time, one series per case.
+    for (name, title, y_label, column, scale) in [
+        (
+            "power_time",
+            "Mantle power into the rock",
+            "power (kW)",
+            "power_w",
+            1e-3,
+        ),
+        (
+            "holdup_time",
+            "Mass held up in the machine",
+            "hold-up (kg)",
+            "holdup_kg",
+            1.0,
+        ),
+    ] {
+        let mut curves = Vec::new();
+        for c in &cases {
+            let y: Vec<f64> = cols(c, column)?.iter().map(|v| v * scale).collect();
+            curves.push((c.name.clone(), cols(c, "time_s")?, y));
+        }
+        plot::render(
+            &mut dir,
+            name,
+            &LinePlot {
+                title: title.into(),
+                x_label: "time (s)".into(),
+                y_label: y_label.into(),
+                series: curves
+                    .iter()
+                    .map(|(n, t, y)| Series {
+                        name: n.clone(),
+                        x: t,
+                        y,
+                    })
+                    .collect(),
+                ..Default::default()
+            },
+        )?;
     }
-    plot::render(
-        &mut dir,
-        "power_time",
-        &LinePlot {
-            title: "Mantle power into the rock".into(),
-            x_label: "time (s)".into(),
-            y_label: "power (kW)".into(),
-            series: power
-                .iter()
-                .map(|(n, t, p, _)| Series {
-                    name: n.clone(),
-                    x: t,
-                    y: p,
-                })
-                .collect(),
-            ..Default::default()
-        },
-    )?;
-    plot::render(
-        &mut dir,
-        "holdup_time",
-        &LinePlot {
-            title: "Mass held up in the machine".into(),
-            x_label: "time (s)".into(),
-            y_label: "hold-up (kg)".into(),
-            series: power
-                .iter()
-                .map(|(n, t, _, h)| Series {
-                    name: n.clone(),
-                    x: t,
-                    y: h,
-                })
-                .collect(),
-            ..Default::default()
-        },
-    )?;
     // Product size distributions.
     let mut psds = Vec::new();
     for c in &cases {
