@@ -62,6 +62,15 @@ pub struct DemConfig {
     pub characteristic_speed_m_s: f64,
     /// Run even when the time step exceeds twice the stable estimate.
     pub allow_unstable_time_step: bool,
+    /// Non-viscous (Cundall's "local") damping coefficient α in [0, 1): after the forces of
+    /// a step, each component of a body's net force F + m g and net torque τ is reduced by
+    /// α times its magnitude against the sign of the body's velocity (angular velocity)
+    /// component, F_d = −α |F| sign(v). It removes kinetic energy at a rate that does not
+    /// depend on how fast the bodies move, so a quasi-static test converges in its loading
+    /// speed (a viscous damping adds a stress that grows with the rate). 0 (the default)
+    /// turns it off and leaves the step unchanged bit for bit: it is a tool for
+    /// quasi-static tests (the Brazilian disc), not part of the rock model.
+    pub local_damping: f64,
 }
 
 impl Default for DemConfig {
@@ -82,6 +91,7 @@ impl Default for DemConfig {
             max_initial_overlap_m: None,
             characteristic_speed_m_s: 5.0,
             allow_unstable_time_step: false,
+            local_damping: 0.0,
         }
     }
 }
@@ -276,6 +286,12 @@ impl World {
                 config.time_step_s
             )));
         }
+        if !(config.local_damping >= 0.0 && config.local_damping < 1.0) {
+            return Err(DemError::InvalidConfig(format!(
+                "local_damping must be in [0, 1), got {}",
+                config.local_damping
+            )));
+        }
         for w in &walls {
             if w.dilation_radius_m.is_nan() || w.dilation_radius_m < 0.0 {
                 return Err(DemError::InvalidConfig(format!(
@@ -445,8 +461,9 @@ impl World {
     /// a wall), so a mixed world of rigid rocks and their small elements is not held to
     /// the lightest mass against the heaviest impact; for equal bodies this is
     /// 0.17 √(m_min / k(m_max / 2)). A bonded element is also held to its springs:
-    /// 0.17 √(min(m, I_min/ρ²) / k), k their translational stiffness. `None` without
-    /// bodies.
+    /// 0.17 √(min(m, I_min/ρ²) / k), k their translational stiffness. With local damping
+    /// α ([`DemConfig::local_damping`]) the estimate is divided by √(1 + α). `None`
+    /// without bodies.
     pub fn stable_time_step(&self) -> Option<f64> {
         let b = &self.state.bodies;
         let mut m_max: f64 = 0.0;
@@ -499,7 +516,11 @@ impl World {
                 }
             }
         }
-        Some(dt_c)
+        // Local damping acts as (1 + α) F on a body whose force opposes its velocity, so
+        // the fastest mode's frequency grows by √(1 + α) (measured: the Brazilian disc at
+        // 0.8 × the undamped estimate with α = 0.7 and β = 1e-5 s broke 1,097 bonds in
+        // its first samples; at 0.7 × with α = 0.3, β = 5e-6 s it ran clean).
+        Some(dt_c / (1.0 + self.config.local_damping.max(0.0)).sqrt())
     }
 
     fn check_time_step(&mut self) -> Result<(), DemError> {

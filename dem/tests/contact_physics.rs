@@ -152,3 +152,78 @@ fn incline_slides_above_friction_angle() {
         "a = {a}, expected {expected}"
     );
 }
+
+/// Cundall's local damping α on an elastic impact (e = 1): while the bodies approach,
+/// each one's contact force opposes its velocity and acts as (1 + α) F; while they
+/// separate it acts as (1 − α) F. The same potential is stored at (1 + α) and returned at
+/// (1 − α), so the separation speed is √((1 − α)/(1 + α)) of the approach speed whatever
+/// the contact law (Hertz here). α = 0.5: 0.5774, within ±1 % (as the restitution tests:
+/// ~300 steps per contact, the sign flips within a step of the turning point).
+#[test]
+fn local_damping_scales_an_elastic_rebound() {
+    let edge = 0.01;
+    let h = edge * (2.0f64 / 3.0).sqrt();
+    let a = regular_tet(edge, DVec3::ZERO, DQuat::IDENTITY);
+    let zb = h + 1e-4 + 2.0 * R;
+    let b = regular_tet(edge, DVec3::new(0.0, 0.0, zb), DQuat::IDENTITY);
+    let mut ba = BodyInit::tetrahedron(a, R, RHO).unwrap();
+    let mut bb = BodyInit::tetrahedron(b, R, RHO).unwrap();
+    ba.velocity_m_s = DVec3::new(0.0, 0.0, 0.5);
+    bb.velocity_m_s = DVec3::new(0.0, 0.0, -0.5);
+    let mut cfg = free_config(1e-7);
+    cfg.characteristic_speed_m_s = 1.0;
+    cfg.body_contact.restitution = 1.0;
+    cfg.local_damping = 0.5;
+    let dt_c = World::new(cfg.clone(), vec![], vec![ba.clone(), bb.clone()])
+        .unwrap()
+        .stable_time_step()
+        .unwrap();
+    cfg.time_step_s = dt_c / 10.0;
+    let mut w = World::new(cfg, vec![], vec![ba, bb]).unwrap();
+    let mut cpu = CpuBackend::new(1).unwrap();
+    let mut touched = false;
+    for _ in 0..200_000 {
+        cpu.advance(&mut w, 1).unwrap();
+        let n = w.contact_counts().0;
+        touched |= n > 0;
+        if touched && n == 0 {
+            break;
+        }
+    }
+    assert!(touched, "the bodies never touched");
+    let e = (w.bodies().velocity[1].z - w.bodies().velocity[0].z) / 1.0;
+    let expected = (0.5f64 / 1.5).sqrt();
+    eprintln!("separation / approach {e}, expected {expected}");
+    assert!((e - expected).abs() < 0.01 * expected, "{e} vs {expected}");
+}
+
+/// Local damping in free fall: the net force m g is along the velocity, so it acts as
+/// (1 − α) m g. The first half kick uses the undamped force of the set-up (the body is at
+/// rest, sign 0), so v(t) = −(1 − α) g t − α g dt/2 exactly (velocity Verlet is exact
+/// for a constant force): within 1e-12 relative. α outside [0, 1) is refused.
+#[test]
+fn local_damping_in_free_fall_is_exact() {
+    let alpha = 0.7;
+    let mut cfg = DemConfig {
+        time_step_s: 1e-6,
+        local_damping: alpha,
+        ..Default::default()
+    };
+    let body = box_body(DVec3::splat(0.005), DVec3::ZERO, RHO, R);
+    let mut w = World::new(cfg.clone(), vec![], vec![body.clone()]).unwrap();
+    let steps = 1000;
+    run(&mut w, steps);
+    let (dt, g) = (1e-6, 9.81);
+    let t = steps as f64 * dt;
+    let expected = -(1.0 - alpha) * g * t - alpha * g * 0.5 * dt;
+    let vz = w.bodies().velocity[0].z;
+    assert!(
+        (vz - expected).abs() < 1e-12 * expected.abs(),
+        "{vz} vs {expected}"
+    );
+    for bad in [-0.1, 1.0, f64::NAN] {
+        cfg.local_damping = bad;
+        let err = World::new(cfg.clone(), vec![], vec![body.clone()]).unwrap_err();
+        assert!(err.to_string().contains("local_damping"), "{err}");
+    }
+}

@@ -46,6 +46,16 @@
 //! **Time step.** `time_step_fraction` × the world's stable estimate (contact and bond
 //! stiffness), unless `time_step_s` is given.
 //!
+//! **Local damping** (`local_damping`, α; default 0, off): Cundall's non-viscous damping
+//! of the bodies ([`krossa_dem::DemConfig::local_damping`]), the usual tool of
+//! quasi-static DEM tests. It takes kinetic energy out at a rate independent of the
+//! speed, where the bond's viscous damping β adds a stress that grows with it. It is
+//! not the default because, measured, it does not make the test both rate-insensitive
+//! and splitting: at the paper's β = 1e-5 s it destabilises the overdamped element
+//! modes (α adds to a net force that is mostly viscous there); with β = 5e-6 s and
+//! α = 0.3 the peak agrees to 1.6 % at 1, ½ and ¼ m/s, but the disc is crushed at the
+//! platens rather than split at 1 and ¼ m/s (the README's speed study).
+//!
 //! **Invariant:** the same configuration gives the same curve whatever the thread count
 //! (the engine and the bond kernel are deterministic).
 
@@ -105,6 +115,8 @@ pub struct BrazilianConfig {
     pub split_fraction: f64,
     /// Largest platen approach before the run stops, m.
     pub max_approach_m: f64,
+    /// Non-viscous local damping α of the bodies ([`krossa_dem::DemConfig::local_damping`]).
+    pub local_damping: f64,
     /// Worker threads of the engine.
     pub threads: usize,
 }
@@ -130,6 +142,7 @@ impl Default for BrazilianConfig {
             stop_fraction: 0.3,
             split_fraction: 0.3,
             max_approach_m: 8e-3,
+            local_damping: 0.0,
             threads: 2,
         }
     }
@@ -204,6 +217,13 @@ impl BrazilianConfig {
                 "failure_drop_fraction",
                 self.failure_drop_fraction,
                 "a value in (stop_fraction, 1)",
+            ));
+        }
+        if !(self.local_damping >= 0.0 && self.local_damping < 1.0) {
+            return Err(invalid(
+                "local_damping",
+                self.local_damping,
+                "a value in [0, 1)",
             ));
         }
         if !(self.split_fraction > 0.0 && self.split_fraction <= 0.5) {
@@ -556,6 +576,7 @@ fn build_world(cfg: &BrazilianConfig, dt: f64) -> Result<World> {
         },
         characteristic_speed_m_s: cfg.platen_speed_m_s,
         allow_unstable_time_step: cfg.time_step_s.is_some() || cfg.time_step_fraction > 1.0,
+        local_damping: cfg.local_damping,
         ..DemConfig::default()
     };
     let mut world = World::new(dem, walls, vec![])?;

@@ -53,7 +53,8 @@ fn small_disc_splits_past_its_peak() {
 }
 
 /// Bad input names its key: a disc too thin for its elements (`thickness_m`), a negative
-/// bond strength (`normal_strength_pa`), D_break out of (0, 1], a zero platen speed.
+/// bond strength (`normal_strength_pa`), D_break out of (0, 1], a zero platen speed, a
+/// local damping outside [0, 1).
 #[test]
 fn bad_input_names_the_key() {
     let thin = BrazilianConfig {
@@ -100,6 +101,14 @@ fn bad_input_names_the_key() {
             .to_string()
             .contains("platen_speed_m_s")
     );
+    for alpha in [-0.1, 1.0, f64::NAN] {
+        let damped = BrazilianConfig {
+            local_damping: alpha,
+            ..Default::default()
+        };
+        let err = damped.validate().unwrap_err().to_string();
+        assert!(err.contains("local_damping"), "{err}");
+    }
     let parsed: BrazilianConfig =
         toml::from_str("diameter_m = 0.04\n[bond]\nnormal_strength_pa = 5e6").unwrap();
     assert_eq!(

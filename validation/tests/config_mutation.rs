@@ -25,6 +25,7 @@ time_step_fraction = 0.8
 sample_every_steps = 20
 stop_fraction = 0.3
 max_approach_m = 8e-3
+local_damping = 0.0
 threads = 2
 
 [bond]

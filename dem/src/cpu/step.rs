@@ -65,6 +65,9 @@ pub(super) fn step(
     }
     let t_forces = std::time::Instant::now();
     compute_forces(world, s, Some(pool), true)?;
+    if world.config.local_damping > 0.0 {
+        local_damping(world, &s.omega, pool);
+    }
     let t_kick = std::time::Instant::now();
     {
         let b = &mut world.state.bodies;
@@ -144,4 +147,46 @@ fn check_bodies(
         }
     }
     Ok(())
+}
+
+/// Cundall's local damping ([`crate::DemConfig::local_damping`]): each component of the
+/// net force F + m g and of the torque is reduced by α times its magnitude against the
+/// sign of the velocity (angular velocity) component at the force evaluation (the
+/// half-step one). The damped force is what both half kicks use (it is stored as the
+/// body's force), so the step stays one velocity-Verlet step of a modified force.
+fn local_damping(world: &mut World, omega: &[glam::DVec3], pool: &rayon::ThreadPool) {
+    let alpha = world.config.local_damping;
+    let g = world.config.gravity_m_s2;
+    let b = &mut world.state.bodies;
+    let damp = |f: glam::DVec3, net: glam::DVec3, v: glam::DVec3| {
+        let sign = |x: f64| {
+            if x > 0.0 {
+                1.0
+            } else if x < 0.0 {
+                -1.0
+            } else {
+                0.0
+            }
+        };
+        f - alpha
+            * glam::DVec3::new(
+                net.x.abs() * sign(v.x),
+                net.y.abs() * sign(v.y),
+                net.z.abs() * sign(v.z),
+            )
+    };
+    pool.install(|| {
+        b.force
+            .par_iter_mut()
+            .zip(b.torque.par_iter_mut())
+            .zip(b.velocity.par_iter().zip(omega.par_iter()))
+            .zip(b.mass_kg.par_iter().zip(b.active.par_iter()))
+            .with_min_len(256)
+            .for_each(|(((f, t), (v, w)), (m, active))| {
+                if *active {
+                    *f = damp(*f, *f + *m * g, *v);
+                    *t = damp(*t, *t, *w);
+                }
+            })
+    });
 }
