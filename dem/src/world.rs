@@ -461,9 +461,12 @@ impl World {
     /// a wall), so a mixed world of rigid rocks and their small elements is not held to
     /// the lightest mass against the heaviest impact; for equal bodies this is
     /// 0.17 √(m_min / k(m_max / 2)). A bonded element is also held to its springs:
-    /// 0.17 √(min(m, I_min/ρ²) / k), k their translational stiffness. With local damping
-    /// α ([`DemConfig::local_damping`]) the estimate is divided by √(1 + α). `None`
-    /// without bodies.
+    /// 0.17 √(min(m, I_min/ρ²) / k), k their translational stiffness, and to the stability
+    /// limit of that oscillator with the springs' viscous damping c = β k,
+    /// (2/ω)(√(1 + ξ²) − ξ) with ω = √(k/m), ξ = β ω / 2, which is the smaller for small
+    /// elements (ξ > 5.8). With local damping α ([`DemConfig::local_damping`]) the
+    /// forces are up to 1 + α times larger: k and c are scaled by it. `None` without
+    /// bodies.
     pub fn stable_time_step(&self) -> Option<f64> {
         let b = &self.state.bodies;
         let mut m_max: f64 = 0.0;
@@ -499,28 +502,39 @@ impl World {
         if !dt_c.is_finite() {
             return None;
         }
+        // Local damping: see below.
+        let amplify = 1.0 + self.config.local_damping.max(0.0);
+        dt_c /= amplify.sqrt();
         if let Some(bonds) = &self.state.bonds {
             // Each element against the sum of its bond springs (in parallel), with its
-            // mass or its rotational mass I_min / ρ², whichever is smaller. (A tighter
-            // rotational bound, per principal axis with the springs' real arms, raised
-            // the Brazilian disc's estimate by 10 % and its step of 0.8 × the estimate
-            // then diverged: with Table 1's damping β = 1e-5 s the highest modes are
-            // overdamped, ξ = β ω / 2 ≈ 9, and the damped stability limit
-            // (2/ω)(√(1 + ξ²) − ξ) ≈ 0.11/ω eats the margin of the 0.17 rule; this
-            // conservative form is the one the studies were validated with.)
+            // mass or its rotational mass I_min / ρ², whichever is smaller: the 0.17 rule,
+            // and the stability limit of the damped oscillator. The springs' viscous
+            // damping c = β k (Table 1's β = 1e-5 s) overdamps the highest modes of small
+            // elements, ξ = β ω / 2 (ξ ≈ 9 on the default Brazilian disc), and for an
+            // explicit step the limit falls to (2/ω)(√(1 + ξ²) − ξ) ≈ 1/(ξ ω) = 2/(β ω²),
+            // below the 0.17 rule once ξ > 5.8. Measured on the default disc: at 0.8 ×
+            // the 0.17 rule alone (0.136/ω, past the damped limit 0.111/ω) 801 springs
+            // reached onset by 0.4 mm of platen approach, a tenth of the way to the peak;
+            // at 0.7 × (0.119/ω) 47 did; at 0.6 × (0.102/ω) and below none did.
+            //
+            // Local damping α acts as (1 + α) times the force (elastic and viscous alike)
+            // on a body whose force opposes its velocity: ω and ξ both grow by √(1 + α),
+            // so the damped limit shrinks by up to 1 + α, the 0.17 rule by √(1 + α).
+            // (Measured: β = 1e-5 s with α = 0.3 at 0.8 × the estimate scaled by √1.3
+            // alone had 2,000 springs at onset at 0.83 mm.)
+            let beta = bonds.law().damping_beta_s.max(0.0);
             for (i, k_e) in bonds.element_stiffness_n_m().iter().enumerate() {
                 if *k_e > 0.0 && i < b.len() {
                     let rho = b.core_radius_m[i] + b.dilation_m[i];
                     let m = b.mass_kg[i].min(b.inertia_kg_m2[i].min_element() / (rho * rho));
-                    dt_c = dt_c.min(0.17 * (m / k_e).sqrt());
+                    let omega = (k_e * amplify / m).sqrt();
+                    let xi = 0.5 * beta * amplify * (k_e / m).sqrt();
+                    let damped = 2.0 / omega * ((1.0 + xi * xi).sqrt() - xi);
+                    dt_c = dt_c.min((0.17 / omega).min(damped));
                 }
             }
         }
-        // Local damping acts as (1 + α) F on a body whose force opposes its velocity, so
-        // the fastest mode's frequency grows by √(1 + α) (measured: the Brazilian disc at
-        // 0.8 × the undamped estimate with α = 0.7 and β = 1e-5 s broke 1,097 bonds in
-        // its first samples; at 0.7 × with α = 0.3, β = 5e-6 s it ran clean).
-        Some(dt_c / (1.0 + self.config.local_damping.max(0.0)).sqrt())
+        Some(dt_c)
     }
 
     fn check_time_step(&mut self) -> Result<(), DemError> {
