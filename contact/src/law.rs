@@ -225,6 +225,27 @@ impl ContactLaw {
         (c.normal * f_n + f_t, xi)
     }
 
+    /// The law as the WGSL `ContactLaw` struct of [`crate::LAW_WGSL`] (E*, ζ, μ, κ, e,
+    /// then three pads).
+    pub fn to_wgsl_f32(&self) -> [f32; 8] {
+        self.to_wgsl_f64().map(|x| x as f32)
+    }
+
+    /// The law as the `ContactLaw` struct of [`crate::law_wgsl_f64`] (the same fields as
+    /// [`Self::to_wgsl_f32`], in f64).
+    pub fn to_wgsl_f64(&self) -> [f64; 8] {
+        [
+            self.effective_modulus_pa,
+            self.damping_ratio,
+            self.friction,
+            self.tangential_ratio,
+            self.restitution,
+            0.0,
+            0.0,
+            0.0,
+        ]
+    }
+
     /// Normal stiffness k = 2E*√(R*δ) of a feature contact (for the pair sum).
     #[inline]
     pub fn normal_stiffness(&self, overlap_m: f64, r_star_m: f64) -> f64 {

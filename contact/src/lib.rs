@@ -86,6 +86,19 @@ pub use wall::{
     triangle_distance, wall_contacts,
 };
 
+/// WGSL source of the contact laws (`hertz_normal`, `damping_coefficient`,
+/// `normal_force`, `tangential_force`, `contact_force_scaled`, `velocity_at` and the
+/// `ContactLaw` / `ContactKinematics` / `ContactForce` structs), in f32, the twin of
+/// `law.rs` line for line, for the GPU backend to prepend to its contact kernels. Layout:
+/// [`ContactLaw::to_wgsl_f32`].
+pub const LAW_WGSL: &str = include_str!("law.wgsl");
+
+/// The f64 variant of [`LAW_WGSL`] (the GPU backend's precision): the same text with every
+/// `f32` read as `f64`, so the two cannot drift apart. Layout: [`ContactLaw::to_wgsl_f64`].
+pub fn law_wgsl_f64() -> String {
+    LAW_WGSL.replace("f32", "f64")
+}
+
 /// Errors of the contact crate.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum ContactError {

@@ -2,9 +2,11 @@
 //! [`Backend::advance`] is the only way a world is stepped. The world holds the state a
 //! checkpoint needs; a backend owns what it derives from it to step (the CPU backend's
 //! [`crate::CpuBackend`] its posed cores, gather lists, pair caches and scratch). The CPU
-//! backend (rayon) is the reference; the GPU backend (wgpu, a later issue) implements the
-//! same trait, keeps the state on the device between calls, and reads back only at the
-//! end of each `advance` (sampling boundaries), using the same laws from `krossa-contact`.
+//! backend (rayon) is the reference; the GPU backend (`GpuBackend`, wgpu, feature `gpu`)
+//! implements the same trait, keeps the state on the device between calls, and reads back
+//! only at the end of each `advance` (sampling boundaries), using the same laws (the WGSL
+//! twins next to the Rust ones in `krossa-fracture` and `krossa-contact`); what it does not
+//! implement yet it refuses with [`DemError::Unsupported`]. [`BackendKind`] names the two.
 
 use crate::{DemError, World};
 
@@ -43,4 +45,63 @@ pub struct PhaseTimes {
     pub reduce_s: f64,
     /// Steps timed.
     pub steps: u64,
+}
+
+/// Which backend steps a world: the CPU reference or the GPU (wgpu). In scenario files
+/// `backend = "cpu"` (the default) or `backend = "gpu"`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BackendKind {
+    /// [`crate::CpuBackend`], the reference.
+    #[default]
+    Cpu,
+    /// The wgpu backend (`GpuBackend`, with the default cargo feature `gpu`); it steps
+    /// what it implements and refuses the rest with [`DemError::Unsupported`].
+    Gpu,
+}
+
+impl BackendKind {
+    /// Whether this is the CPU backend (the default, not written into scenarios).
+    pub fn is_cpu(&self) -> bool {
+        *self == Self::Cpu
+    }
+
+    /// The name of the backend ("cpu", "gpu").
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Cpu => "cpu",
+            Self::Gpu => "gpu",
+        }
+    }
+
+    /// A backend of this kind; `threads` is the CPU backend's pool size (0: all cores)
+    /// and is not used by the GPU backend.
+    ///
+    /// # Errors
+    /// [`DemError::InvalidConfig`] when the CPU pool cannot be created;
+    /// [`DemError::GpuUnavailable`] when there is no adapter or this build has no `gpu`
+    /// feature; [`DemError::Gpu`] when the device fails.
+    pub fn create(self, threads: usize) -> Result<Box<dyn Backend>, DemError> {
+        match self {
+            Self::Cpu => Ok(Box::new(crate::CpuBackend::new(threads)?)),
+            #[cfg(feature = "gpu")]
+            Self::Gpu => Ok(Box::new(crate::GpuBackend::new()?)),
+            #[cfg(not(feature = "gpu"))]
+            Self::Gpu => Err(DemError::GpuUnavailable(
+                "this build of krossa-dem has no `gpu` feature".into(),
+            )),
+        }
+    }
+}
+
+impl std::str::FromStr for BackendKind {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "cpu" => Ok(Self::Cpu),
+            "gpu" => Ok(Self::Gpu),
+            _ => Err(format!("backend must be \"cpu\" or \"gpu\", got \"{s}\"")),
+        }
+    }
 }

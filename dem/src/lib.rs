@@ -90,6 +90,8 @@ mod body;
 mod checkpoint;
 mod cpu;
 mod driver;
+#[cfg(feature = "gpu")]
+mod gpu;
 mod integrate;
 mod output;
 mod rocks;
@@ -98,13 +100,15 @@ pub mod scenes;
 mod wall;
 mod world;
 
-pub use backend::{Backend, PhaseTimes};
+pub use backend::{Backend, BackendKind, PhaseTimes};
 pub use body::BodyInit;
 pub use checkpoint::{
     CHECKPOINT_FORMAT_VERSION, CHECKPOINT_HEADER_LEN, CHECKPOINT_MAGIC, CheckpointHeader, fnv1a64,
 };
 pub use cpu::CpuBackend;
 pub use driver::{RunDriver, RunOutcome, RunReport, RunSink, Schedule};
+#[cfg(feature = "gpu")]
+pub use gpu::{GpuAdapterInfo, GpuBackend, step_shader_source};
 pub use integrate::{angular_velocity, free_rotation, kick, rotational_energy};
 pub use output::{VtuEncoding, WallSeries, bodies_vtu, pvd_collection, wall_vtu};
 pub use scenario::{
@@ -210,4 +214,16 @@ pub enum DemError {
     /// A scenario file is invalid.
     #[error("scenario: {0}")]
     Scenario(String),
+    /// No GPU to run on: no adapter, none with the features the GPU backend needs, or its
+    /// device or shader could not be created (the sentence says which, naming the adapter).
+    #[error("GPU backend unavailable: {0}")]
+    GpuUnavailable(String),
+    /// The GPU device failed (a shader that does not build, a lost device, a failed
+    /// read-back): a bug or a broken driver, not a missing GPU.
+    #[error("GPU: {0}")]
+    Gpu(String),
+    /// A backend cannot step this world (yet): what it lacks. The world is left as it was
+    /// at the call.
+    #[error("not supported: {0}")]
+    Unsupported(String),
 }

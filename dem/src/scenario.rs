@@ -19,7 +19,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::wall::check_wear_coefficient;
-use crate::{BodyInit, DemConfig, DemError, Wall, WallMotion, World};
+use crate::{BackendKind, BodyInit, DemConfig, DemError, Wall, WallMotion, World};
 
 /// A whole scenario.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -30,6 +30,9 @@ pub struct Scenario {
     /// Worker threads (0: all cores).
     #[serde(default)]
     pub threads: usize,
+    /// The backend that steps the run (`"cpu"`, the default, or `"gpu"`).
+    #[serde(default, skip_serializing_if = "BackendKind::is_cpu")]
+    pub backend: BackendKind,
     /// Seed of every random choice.
     #[serde(default)]
     pub seed: u64,
@@ -441,10 +444,14 @@ impl Scenario {
     /// canonical JSON (every key, defaults filled in, in declaration order; floats in
     /// shortest round-trip form), so comments, key order and formatting of the TOML do not
     /// matter. `threads` and `duration_s` are left out: a run may be resumed on another
-    /// thread count (results are bit-identical) or extended to a longer end time.
+    /// thread count (results are bit-identical) or extended to a longer end time; nor is
+    /// `backend` (a run may be resumed on the other backend, whose results agree within the
+    /// GPU parity tolerances; a CPU scenario's hash is the one it had before the key
+    /// existed).
     pub fn content_hash(&self) -> u64 {
         let canonical = Self {
             threads: 0,
+            backend: BackendKind::Cpu,
             duration_s: 0.0,
             ..self.clone()
         };

@@ -131,6 +131,58 @@ pub fn hull_bed(n: usize, size_m: f64, seed: u64) -> Result<World, DemError> {
     stable(bench_config(1e-7), &walls, &bodies)
 }
 
+/// A bed of `n³` bonded rocks of two tetrahedra each (the pair of `dem/tests/gpu.rs`: 2 cm
+/// tetrahedra bonded on their equilateral face, r = 0.5 mm, the paper's Table 1 bond
+/// law), 5 cm apart on a lattice so no two rocks are candidates, each rock's elements
+/// moving apart along the face normal at ±0.5 m/s (the bonds vibrate elastically), under
+/// gravity, dt = 0.8 dt_c (bond limited). `2 n³` elements, no contacts: the bed the GPU
+/// backend steps whole today (integration and bond law), and at n = 80 its ≥ 1M-element
+/// bed (1,024,000 elements).
+///
+/// # Errors
+/// Construction errors (none for sane sizes).
+pub fn bonded_pairs_bed(n: usize) -> Result<World, DemError> {
+    let spacing = 0.05;
+    let pair = [
+        [0.0, 0.0, 0.0],
+        [0.02, 0.0, 0.0],
+        [0.0, 0.02, 0.0],
+        [0.0, 0.0, 0.02],
+        [0.02, 0.02, 0.02],
+    ];
+    let mut mesh = krossa_geometry::TetMesh {
+        nodes: Vec::with_capacity(5 * n * n * n),
+        tets: Vec::with_capacity(2 * n * n * n),
+    };
+    for i in 0..n {
+        for j in 0..n {
+            for k in 0..n {
+                let base = mesh.nodes.len() as u32;
+                let o = [i, j, k].map(|c| c as f64 * spacing);
+                mesh.nodes
+                    .extend(pair.iter().map(|p| [p[0] + o[0], p[1] + o[1], p[2] + o[2]]));
+                mesh.tets.push([base, base + 1, base + 2, base + 3]);
+                mesh.tets.push([base + 4, base + 1, base + 3, base + 2]);
+            }
+        }
+    }
+    let r = 5e-4;
+    let law = krossa_fracture::BondMaterial::paper_table1().spring_law(r)?;
+    let mut cfg = bench_config(1e-9);
+    cfg.allow_unstable_time_step = true;
+    let mut world = World::new(cfg, vec![], vec![])?;
+    world.add_bonded_rock(&mesh, r, 2700.0, &law, DVec3::ZERO, DVec3::ZERO)?;
+    let dt = 0.8 * world.stable_time_step().unwrap_or(1e-8);
+    world.config.time_step_s = dt;
+    world.config.allow_unstable_time_step = false;
+    let normal = DVec3::ONE.normalize();
+    for e in 0..mesh.tets.len() {
+        let sign = if e % 2 == 0 { -0.5 } else { 0.5 };
+        world.set_velocity(e, sign * normal, DVec3::ZERO);
+    }
+    Ok(world)
+}
+
 /// Throughput of `steps` steps of `world` on `backend`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Throughput {

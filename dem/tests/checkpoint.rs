@@ -19,6 +19,7 @@ fn pour(count: usize) -> Scenario {
     Scenario {
         duration_s: 0.02,
         threads: 1,
+        backend: Default::default(),
         seed: 11,
         density_kg_m3: 2700.0,
         dilation_radius_m: 1e-3,

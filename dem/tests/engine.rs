@@ -45,6 +45,7 @@ fn pour_scenario(count: usize, shape: ShapeKind) -> Scenario {
     Scenario {
         duration_s: 0.1,
         threads: 1,
+        backend: Default::default(),
         seed: 3,
         density_kg_m3: 2700.0,
         dilation_radius_m: 1e-3,

@@ -191,6 +191,7 @@ fn drum_scenario() -> Scenario {
     Scenario {
         duration_s: 0.1,
         threads: 1,
+        backend: Default::default(),
         seed: 5,
         density_kg_m3: 2700.0,
         dilation_radius_m: 1e-3,

@@ -429,6 +429,61 @@ impl BondSet {
         out
     }
 
+    /// Whether face `f` was retired ([`Self::retire_elements`]): not evaluated.
+    pub fn is_face_retired(&self, face: usize) -> bool {
+        self.retired.get(face).copied().unwrap_or(false)
+    }
+
+    /// Takes the result of evaluations done elsewhere (the GPU backend runs this set's law
+    /// on the device and reads the springs back at the end of an advance): the spring
+    /// states, the faces that broke since (in the order they broke), and the running
+    /// totals. The same bookkeeping as [`Self::accumulate`]'s, checked: a face listed as
+    /// broken must have three broken springs and not be broken already, and every face
+    /// whose springs all broke must be listed.
+    ///
+    /// # Errors
+    /// [`FractureError::StateLength`] when `springs` does not have one entry per face;
+    /// [`FractureError::InvalidInput`] for a broken-face list that does not match the
+    /// springs. On error the set is unchanged.
+    pub fn apply_evaluated_state(
+        &mut self,
+        springs: Vec<[SpringState; 3]>,
+        newly_broken: &[u32],
+        totals: BondTotals,
+    ) -> Result<()> {
+        if springs.len() != self.faces.len() {
+            return Err(FractureError::StateLength {
+                name: "springs",
+                expected: self.faces.len(),
+                got: springs.len(),
+            });
+        }
+        let all_broken = |f: usize| springs[f].iter().all(|s| s.phase == SpringPhase::Broken);
+        let mut listed = vec![false; self.faces.len()];
+        for &f in newly_broken {
+            let fi = f as usize;
+            if fi >= self.faces.len() || self.face_broken[fi] || listed[fi] || !all_broken(fi) {
+                return Err(FractureError::InvalidInput(format!(
+                    "face {f} is listed as newly broken but is not (or is listed twice)"
+                )));
+            }
+            listed[fi] = true;
+        }
+        if let Some(f) =
+            (0..self.faces.len()).find(|&f| !self.face_broken[f] && !listed[f] && all_broken(f))
+        {
+            return Err(FractureError::InvalidInput(format!(
+                "face {f} has three broken springs but is not listed as broken"
+            )));
+        }
+        for &f in newly_broken {
+            self.face_broken[f as usize] = true;
+        }
+        self.springs = springs;
+        self.totals = totals;
+        Ok(())
+    }
+
     /// Evaluates every spring, adds the bond forces and torques (about each element's
     /// centre of mass, world frame) to `forces_n` / `torques_n_m`, and advances the damage.
     ///

@@ -82,4 +82,23 @@ pub use material::{BondMaterial, MIN_SOFTENING_RATIO_DEFAULT, SpringLaw};
 /// to its bond kernel. Layouts: [`SpringLaw::to_wgsl_f32`], [`SpringState::to_wgsl_words`].
 pub const LAW_WGSL: &str = include_str!("law.wgsl");
 
+/// The f64 variant of [`LAW_WGSL`], for adapters with 64-bit shader floats (the GPU
+/// backend's precision, see `krossa-dem`'s `gpu` module): the same text with every `f32`
+/// read as `f64`, so the two cannot drift apart. One exception, stated: SPIR-V's extended
+/// instruction set has no 64-bit `pow`, so the B-K mixity power `(G_s/G_T)^η` is
+/// evaluated in f32 (`krossa_pow_f64`: a relative error of order 1e-7 in the mixed-mode
+/// part of G_c, set once per spring at onset); everything else is f64 arithmetic, line
+/// for line the Rust law.
+pub fn law_wgsl_f64() -> String {
+    let mut s = LAW_WGSL
+        .replace("f32", "f64")
+        .replace("pow(", "krossa_pow_f64(");
+    s.push_str(
+        "\n// No 64-bit pow in SPIR-V's GLSL.std.450: the one power of the law in single precision.\n\
+         fn krossa_pow_f64(x: f64, y: f64) -> f64 {\n    \
+         return f64(pow(f32(x), f32(y)));\n}\n",
+    );
+    s
+}
+
 pub use trigger::{BodyState, BreakTrigger, BreakableRock, ElementBody};

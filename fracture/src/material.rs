@@ -204,6 +204,25 @@ impl SpringLaw {
             0.0,
         ]
     }
+
+    /// The law as the `SpringLaw` struct of [`crate::law_wgsl_f64`] (12 f64: the same
+    /// fields and order as [`Self::to_wgsl_f32`]).
+    pub fn to_wgsl_f64(&self) -> [f64; 12] {
+        [
+            self.k_n_pa_m,
+            self.k_s_pa_m,
+            self.normal_strength_pa,
+            self.cohesion_pa,
+            self.internal_friction,
+            self.g_ic_j_m2,
+            self.g_iic_j_m2,
+            self.bk_eta,
+            self.damping_beta_s,
+            self.d_break,
+            self.min_softening_ratio,
+            0.0,
+        ]
+    }
 }
 
 #[cfg(test)]

@@ -57,3 +57,34 @@ fn law_wgsl_validates_and_matches_layouts() {
     assert_eq!((back.phase, back.onset), (s.phase, s.onset));
     assert!((back.delta_f_m - s.delta_f_m).abs() < 1e-7 * s.delta_f_m);
 }
+
+/// The f64 variant (the GPU backend's) parses and validates with 64-bit floats, its
+/// `SpringLaw` is the 12 f64 of `to_wgsl_f64` and its `SpringState` 64 bytes (u32 phase,
+/// six f64, u32 onset: the layout `krossa-dem` packs), and no `f32` is left but the one
+/// stated power.
+#[test]
+fn law_wgsl_f64_validates_and_matches_layouts() {
+    let src = krossa_fracture::law_wgsl_f64();
+    let module = naga::front::wgsl::parse_str(&src).expect("f64 law parses");
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::FLOAT64,
+    )
+    .validate(&module)
+    .expect("f64 law validates");
+    let mut layouter = naga::proc::Layouter::default();
+    layouter.update(module.to_ctx()).unwrap();
+    let size_of = |name: &str| {
+        let (handle, _) = module
+            .types
+            .iter()
+            .find(|(_, t)| t.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("struct {name}"));
+        layouter[handle].size
+    };
+    let law = BondMaterial::paper_table1().spring_law(0.5e-3).unwrap();
+    assert_eq!(size_of("SpringLaw") as usize, 8 * law.to_wgsl_f64().len());
+    assert_eq!(size_of("SpringState"), 64);
+    let f32_lines: Vec<&str> = src.lines().filter(|l| l.contains("f32")).collect();
+    assert_eq!(f32_lines, ["    return f64(pow(f32(x), f32(y)));"]);
+}

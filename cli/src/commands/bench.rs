@@ -1,9 +1,11 @@
-//! `krossa bench`: element-steps per second of the CPU backend on the benchmark beds
-//! (a dense bed of loose tetrahedral elements, a bed of rigid icosahedral hulls) for
-//! each requested thread count, with the time per phase of the step.
+//! `krossa bench`: element-steps per second of a backend on the benchmark beds (a dense
+//! bed of loose tetrahedral elements, a bed of rigid icosahedral hulls, a bed of bonded
+//! two-tetrahedron rocks) for each requested thread count, with the time per phase of the
+//! step; `--backend gpu`: the GPU backend on the beds it steps (the others are reported as
+//! refused, with the reason) and its per-kernel times.
 
 use anyhow::Result;
-use krossa_dem::{CpuBackend, World, scenes};
+use krossa_dem::{Backend, BackendKind, CpuBackend, World, scenes};
 
 /// Arguments of `krossa bench`.
 #[derive(Debug, Clone, clap::Args)]
@@ -24,12 +26,18 @@ pub struct BenchArgs {
     /// machine the fastest is the one least disturbed by other work).
     #[arg(long, default_value_t = 1)]
     pub repeat: usize,
+    /// Rocks per side of the bonded-pairs bed (2 n³ elements; 0: none; 80 → 1,024,000).
+    #[arg(long, default_value_t = 10)]
+    pub bonded: usize,
+    /// The backend to measure, `cpu` or `gpu` (`--threads` applies to the CPU only).
+    #[arg(long, default_value = "cpu")]
+    pub backend: BackendKind,
 }
 
 /// The fastest of `repeat` measurements of `steps` steps each.
 fn fastest(
     bed: &mut World,
-    cpu: &mut CpuBackend,
+    cpu: &mut dyn Backend,
     steps: u64,
     repeat: usize,
 ) -> Result<scenes::Throughput> {
@@ -73,6 +81,9 @@ fn report(name: &str, threads: usize, world: &World, t: &scenes::Throughput) {
 
 /// Runs `krossa bench`.
 pub fn run(args: &BenchArgs) -> Result<()> {
+    if args.backend == BackendKind::Gpu {
+        return run_gpu(args);
+    }
     for &threads in &args.threads {
         let mut cpu = CpuBackend::new(threads)?;
         let mut bed = scenes::tetrahedra_bed(args.cubes, 0.01)?;
@@ -83,6 +94,62 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         scenes::settle(&mut bed, &mut cpu, 0.1)?;
         let t = fastest(&mut bed, &mut cpu, 50 * args.steps, args.repeat)?;
         report("icosahedra bed", cpu.threads(), &bed, &t);
+        if args.bonded > 0 {
+            let mut bed = scenes::bonded_pairs_bed(args.bonded)?;
+            scenes::measure(&mut bed, &mut cpu, 2)?;
+            let t = fastest(&mut bed, &mut cpu, 50 * args.steps, args.repeat)?;
+            report("bonded pairs bed", cpu.threads(), &bed, &t);
+        }
     }
+    Ok(())
+}
+
+#[cfg(not(feature = "gpu"))]
+fn run_gpu(_: &BenchArgs) -> Result<()> {
+    anyhow::bail!("this krossa was built without the `gpu` feature")
+}
+
+/// The GPU backend on the standard beds (refused today: they have walls and contacts,
+/// said with the reason) and on the bonded-pairs bed: element-steps/s, then the time of
+/// each kernel per dispatch.
+#[cfg(feature = "gpu")]
+fn run_gpu(args: &BenchArgs) -> Result<()> {
+    let mut gpu = krossa_dem::GpuBackend::new()?;
+    let a = gpu.adapter().clone();
+    println!("GPU adapter: {} ({}, {})", a.name, a.backend, a.device_type);
+    for (name, bed) in [
+        ("tetrahedra bed", scenes::tetrahedra_bed(args.cubes, 0.01)?),
+        ("icosahedra bed", scenes::hull_bed(args.hulls, 0.03, 1)?),
+    ] {
+        match krossa_dem::GpuBackend::unsupported(&bed) {
+            Some(why) => println!(
+                "{name:<22} gpu  bodies {:>7}  refused: {why}",
+                bed.bodies().len()
+            ),
+            None => anyhow::bail!("{name}: expected a refusal (walls), the GPU took it"),
+        }
+    }
+    if args.bonded == 0 {
+        return Ok(());
+    }
+    let mut bed = scenes::bonded_pairs_bed(args.bonded)?;
+    scenes::measure(&mut bed, &mut gpu, 2)?;
+    let t = fastest(&mut bed, &mut gpu, 50 * args.steps, args.repeat)?;
+    println!(
+        "{:<22} gpu  bodies {:>7}  {:>10.3e} element-steps/s  ({} steps in {:.3} s, one \
+         upload and one read-back per advance, dt {:.2e} s)",
+        "bonded pairs bed",
+        t.bodies,
+        t.element_steps_per_s,
+        t.steps,
+        t.seconds,
+        bed.config().time_step_s
+    );
+    let kernels = gpu.kernel_times(&bed, args.steps.clamp(1, 1000) as u32)?;
+    let list: Vec<String> = kernels
+        .iter()
+        .map(|(k, s)| format!("{k} {:.3}", 1e3 * s))
+        .collect();
+    println!("{:<22} gpu  ms per dispatch: {}", "", list.join(", "));
     Ok(())
 }

@@ -17,7 +17,7 @@
 use anyhow::{Context, Result};
 use glam::DVec3;
 use krossa_crusher::{ChamberSample, Crusher, CrusherScenario};
-use krossa_dem::{CpuBackend, RunDriver, RunOutcome, RunSink, Schedule, WallLoad, World};
+use krossa_dem::{BackendKind, RunDriver, RunOutcome, RunSink, Schedule, WallLoad, World};
 use serde::Serialize;
 use std::fs;
 use std::io::Write;
@@ -273,6 +273,7 @@ pub fn run_scenario(
     threads: Option<usize>,
     resume: Option<&Path>,
     ascii_vtu: bool,
+    backend: BackendKind,
 ) -> Result<CrusherSummary> {
     let (scenario, mut crusher) = load_text(text, scenario_path)?;
     let schedule = Schedule::new(
@@ -307,7 +308,7 @@ pub fn run_scenario(
         }
         None => None,
     };
-    let mut cpu = CpuBackend::new(threads.unwrap_or(scenario.threads))?;
+    let mut cpu = backend.create(threads.unwrap_or(scenario.threads))?;
     interrupt::install()?;
     let dir = RunDir::open(out, &world, &schedule, resume_time, ascii_vtu, "crusher")?;
     let mantle_header = format!("{}\n", krossa_loads::LOAD_COLUMNS.join(","));
@@ -323,7 +324,7 @@ pub fn run_scenario(
         error: None,
     };
     let started = std::time::Instant::now();
-    let report = RunDriver::new(schedule).run(&mut cpu, &mut world, &mut sink)?;
+    let report = RunDriver::new(schedule).run(&mut *cpu, &mut world, &mut sink)?;
     let seconds = started.elapsed().as_secs_f64();
     sink.dir.progress.finish();
     if report.outcome == RunOutcome::Stopped {
@@ -621,6 +622,7 @@ pub fn run(args: &CrusherArgs) -> Result<()> {
                 a.threads,
                 a.resume.as_deref(),
                 a.ascii_vtu,
+                a.backend.unwrap_or_default(),
             )?;
             print_summary(&a.scenario.display().to_string(), &s);
             println!("{}", a.out.display());
@@ -631,7 +633,15 @@ pub fn run(args: &CrusherArgs) -> Result<()> {
             for (name, text) in [("half-feed", DEMO_HALF), ("full-feed", DEMO_FULL)] {
                 let path = PathBuf::from(format!("demo-{name}.toml"));
                 let dir = out.join(name);
-                let s = run_scenario(text, &path, &dir, Some(*threads), None, false)?;
+                let s = run_scenario(
+                    text,
+                    &path,
+                    &dir,
+                    Some(*threads),
+                    None,
+                    false,
+                    BackendKind::Cpu,
+                )?;
                 print_summary(name, &s);
             }
             let md = super::crusher_compare::compare_dirs(

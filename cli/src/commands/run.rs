@@ -32,8 +32,8 @@
 use anyhow::{Context, Result, bail};
 use glam::DVec3;
 use krossa_dem::{
-    Backend, CheckpointHeader, CpuBackend, RunDriver, RunOutcome, RunSink, Scenario, Schedule,
-    VtuEncoding, WallLoad, WallSeries, World, build_world,
+    BackendKind, CheckpointHeader, RunDriver, RunOutcome, RunSink, Scenario, Schedule, VtuEncoding,
+    WallLoad, WallSeries, World, build_world,
 };
 use std::fs;
 use std::io::Write;
@@ -68,6 +68,10 @@ pub struct RunArgs {
     /// Write the VTU frames as ASCII text instead of zlib-compressed binary.
     #[arg(long)]
     pub ascii_vtu: bool,
+    /// The backend that steps the run, `cpu` or `gpu` (overrides the scenario's
+    /// `backend`; the GPU backend refuses, naming it, what it does not implement yet).
+    #[arg(long)]
+    pub backend: Option<BackendKind>,
 }
 
 /// The streaming writer of a run directory: the driver's sink.
@@ -347,7 +351,8 @@ pub fn run(args: &RunArgs) -> Result<()> {
         eprintln!("warning: time step {dt:e} s exceeds the stable estimate {dt_c:e} s");
     }
     let threads = args.threads.unwrap_or(scenario.threads);
-    let mut cpu = CpuBackend::new(threads)?;
+    let kind = args.backend.unwrap_or(scenario.backend);
+    let mut cpu = kind.create(threads)?;
     let out = &args.out;
     interrupt::install()?;
 
@@ -355,7 +360,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let mut sink = RunDir::open(out, &world, &schedule, resume_time, args.ascii_vtu, "run")?;
 
     let started = std::time::Instant::now();
-    let report = RunDriver::new(schedule).run(&mut cpu, &mut world, &mut sink)?;
+    let report = RunDriver::new(schedule).run(&mut *cpu, &mut world, &mut sink)?;
     let seconds = started.elapsed().as_secs_f64();
     sink.progress.finish();
     if report.outcome == RunOutcome::Stopped {

@@ -1,0 +1,54 @@
+//! The WGSL twin of the contact laws parses and validates (naga, no GPU needed) in both
+//! precisions, has the Rust laws' names, and its `ContactLaw` has the byte size the Rust
+//! packers write. (Its values against the Rust laws on a device: `dem/tests/gpu.rs`,
+//! `contact_law_matches_on_the_device`.)
+
+use krossa_contact::{ContactLaw, ContactParams, LAW_WGSL, Material, law_wgsl_f64};
+
+fn check(src: &str, caps: naga::valid::Capabilities, word: usize) {
+    let module = naga::front::wgsl::parse_str(src).expect("contact law parses");
+    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), caps)
+        .validate(&module)
+        .expect("contact law validates");
+    let mut layouter = naga::proc::Layouter::default();
+    layouter.update(module.to_ctx()).unwrap();
+    let (handle, _) = module
+        .types
+        .iter()
+        .find(|(_, t)| t.name.as_deref() == Some("ContactLaw"))
+        .expect("struct ContactLaw");
+    let law = ContactLaw::new(
+        Material::default(),
+        Material::default(),
+        ContactParams::default(),
+    )
+    .unwrap();
+    assert_eq!(
+        layouter[handle].size as usize,
+        word * law.to_wgsl_f64().len()
+    );
+    for f in [
+        "hertz_normal",
+        "damping_coefficient",
+        "normal_force",
+        "tangential_force",
+        "contact_force_scaled",
+        "velocity_at",
+    ] {
+        assert!(
+            module
+                .functions
+                .iter()
+                .any(|(_, func)| func.name.as_deref() == Some(f)),
+            "{f}"
+        );
+    }
+}
+
+#[test]
+fn contact_law_wgsl_validates_in_f32_and_f64() {
+    check(LAW_WGSL, naga::valid::Capabilities::default(), 4);
+    let f64_src = law_wgsl_f64();
+    assert!(!f64_src.contains("f32"));
+    check(&f64_src, naga::valid::Capabilities::FLOAT64, 8);
+}

@@ -1,0 +1,90 @@
+#!/usr/bin/env bash
+# GPU backend figures on a machine with a GPU, in one JSON (budget: under 5 minutes,
+# build included, on a 16-core machine with a warm cargo registry).
+#
+#   scripts/device-bench.sh [OUT.json]      (default: device-bench.json)
+#
+# KROSSA_PROFILE=dev uses the dev profile (a quick check of the script on a small machine);
+# KROSSA_LARGE_BONDED=n sets the large bed's rocks per side (default 80: 1,024,000 elements).
+#
+# 1. builds krossa (release);
+# 2. runs the GPU parity tests (dem/tests/gpu.rs) with KROSSA_REQUIRE_GPU=1, so a
+#    machine without an adapter fails instead of skipping;
+# 3. `krossa bench --backend gpu` on the standard beds (reported as refused while the
+#    GPU backend has no contacts and walls) and the bonded-pairs beds at 2,000 and
+#    1,024,000 elements; then `krossa bench --backend cpu` on the same bonded beds for
+#    the comparison on the same machine;
+# 4. writes the adapter, the parity results and every figure into OUT.json.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out="${1:-device-bench.json}"
+export CARGO_TERM_COLOR=never
+export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
+log="$(mktemp -d)"
+start=$(date +%s)
+
+profile="${KROSSA_PROFILE:-release}"
+large="${KROSSA_LARGE_BONDED:-80}"
+dir=$([ "$profile" = dev ] && echo debug || echo "$profile")
+bin="${CARGO_TARGET_DIR:-target}/$dir/krossa"
+echo "== build ($profile)" >&2
+cargo build --profile "$profile" --locked -p krossa-cli >&2
+cargo test --profile "$profile" --locked -p krossa-dem --test gpu --no-run >&2
+
+echo "== parity tests (KROSSA_REQUIRE_GPU=1)" >&2
+parity_rc=0
+KROSSA_REQUIRE_GPU=1 cargo test --profile "$profile" --locked -p krossa-dem --test gpu -- --nocapture \
+  >"$log/parity.txt" 2>&1 || parity_rc=$?
+cat "$log/parity.txt" >&2
+
+echo "== bench --backend gpu" >&2
+"$bin" bench --backend gpu --bonded 10 --steps 20 >"$log/gpu-small.txt"
+"$bin" bench --backend gpu --bonded "$large" --steps 20 >"$log/gpu-large.txt"
+echo "== bench --backend cpu (bonded beds only, all cores)" >&2
+"$bin" bench --backend cpu --threads 0 --cubes 1 --hulls 1 --bonded 10 --steps 20 >"$log/cpu-small.txt"
+"$bin" bench --backend cpu --threads 0 --cubes 1 --hulls 1 --bonded "$large" --steps 2 >"$log/cpu-large.txt"
+cat "$log"/gpu-*.txt "$log"/cpu-*.txt >&2
+
+python3 - "$log" "$out" "$parity_rc" "$start" <<'EOF'
+import json, re, sys, time, pathlib
+log, out, parity_rc, start = pathlib.Path(sys.argv[1]), sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
+def beds(name):
+    rows = []
+    for line in (log / name).read_text().splitlines():
+        m = re.match(r"(\S.*?bed)\s+(gpu|threads \d+)\s+bodies\s+(\d+)\s+(.*)", line)
+        if not m:
+            continue
+        row = {"bed": m.group(1), "backend": m.group(2), "bodies": int(m.group(3))}
+        rest = m.group(4)
+        r = re.search(r"([\d.e+-]+) element-steps/s", rest)
+        if r:
+            row["element_steps_per_s"] = float(r.group(1))
+        if rest.startswith("refused:"):
+            row["refused"] = rest[len("refused: "):]
+        rows.append(row)
+    kernels = {}
+    for line in (log / name).read_text().splitlines():
+        if "ms per dispatch:" in line:
+            for k, v in re.findall(r"(\w+) ([\d.]+)", line.split("ms per dispatch:")[1]):
+                kernels[k] = float(v)
+    adapter = next((l.split(": ", 1)[1] for l in (log / name).read_text().splitlines()
+                    if l.startswith("GPU adapter:")), None)
+    return {"adapter": adapter, "beds": rows, "ms_per_dispatch": kernels}
+parity = (log / "parity.txt").read_text()
+result = {
+    "parity": {
+        "passed": parity_rc == 0,
+        "tests": re.findall(r"test (\w+) \.\.\. (ok|FAILED)", parity),
+        "measured": [l for l in parity.splitlines()
+                     if l.startswith("step ") or "contacts (" in l or l.startswith("drift")],
+    },
+    "gpu_small": beds("gpu-small.txt"),
+    "gpu_large": beds("gpu-large.txt"),
+    "cpu_small": beds("cpu-small.txt"),
+    "cpu_large": beds("cpu-large.txt"),
+    "wall_s": int(time.time()) - start,
+}
+pathlib.Path(out).write_text(json.dumps(result, indent=2) + "\n")
+print(out)
+EOF
+exit "$parity_rc"
