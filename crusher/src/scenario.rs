@@ -202,6 +202,10 @@ pub struct CrusherScenario {
     /// Worker threads (0: all cores).
     #[serde(default = "default_threads")]
     pub threads: usize,
+    /// The backend that steps the run (`"cpu"`, the default, or `"gpu"`; the GPU backend
+    /// has no walls yet and refuses a crusher before the run starts).
+    #[serde(default, skip_serializing_if = "krossa_dem::BackendKind::is_cpu")]
+    pub backend: krossa_dem::BackendKind,
     /// The machine.
     pub machine: MachineSpec,
     /// The chamber.
@@ -292,11 +296,12 @@ impl CrusherScenario {
         toml::from_str(text).map_err(|e| CrusherError::Toml(e.to_string()))
     }
 
-    /// Identity of the scenario for checkpoints (threads and duration excluded, so a run
-    /// can be extended or run on another machine).
+    /// Identity of the scenario for checkpoints (threads, backend and duration excluded,
+    /// so a run can be extended or run on another machine or backend).
     pub fn content_hash(&self) -> u64 {
         let canonical = Self {
             threads: 0,
+            backend: krossa_dem::BackendKind::Cpu,
             duration_s: 0.0,
             ..self.clone()
         };

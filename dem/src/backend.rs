@@ -94,6 +94,34 @@ impl BackendKind {
     }
 }
 
+impl BackendKind {
+    /// Whether a backend of this kind can start on `world`, before any output is
+    /// written: the CPU always; the GPU unless the world has what it does not implement
+    /// yet (walls, candidate pairs: `GpuBackend::unsupported`). A later step may still be
+    /// refused.
+    ///
+    /// # Errors
+    /// [`DemError::Unsupported`] naming what the GPU backend lacks;
+    /// [`DemError::GpuUnavailable`] for `Gpu` in a build without the `gpu` feature.
+    pub fn check(self, world: &crate::World) -> Result<(), DemError> {
+        match self {
+            Self::Cpu => Ok(()),
+            #[cfg(feature = "gpu")]
+            Self::Gpu => match crate::GpuBackend::unsupported(world) {
+                Some(why) => Err(DemError::Unsupported(why)),
+                None => Ok(()),
+            },
+            #[cfg(not(feature = "gpu"))]
+            Self::Gpu => {
+                let _ = world;
+                Err(DemError::GpuUnavailable(
+                    "this build of krossa-dem has no `gpu` feature".into(),
+                ))
+            }
+        }
+    }
+}
+
 impl std::str::FromStr for BackendKind {
     type Err = String;
 

@@ -162,11 +162,20 @@ region_max_m = [0.1, 0.1, 0.1]
 region_min_m = [0, 0, 0]
 size_m = 2e-2
 "#;
+    let b_text = b;
     let (a, b) = (
         Scenario::from_toml(a).unwrap(),
         Scenario::from_toml(b).unwrap(),
     );
     assert_eq!(a.content_hash(), b.content_hash());
+    // Nor does the backend: a CPU scenario serialises without the key (its hash is the one
+    // it had before the key existed), and `backend = "gpu"` hashes the same.
+    assert!(!serde_json::to_string(&a).unwrap().contains("backend"));
+    let gpu = Scenario::from_toml(&format!("backend = \"gpu\"\n{b_text}")).unwrap();
+    assert_eq!(gpu.backend, krossa_dem::BackendKind::Gpu);
+    assert_eq!(gpu.content_hash(), a.content_hash());
+    let err = Scenario::from_toml(&format!("backend = \"tpu\"\n{b_text}")).unwrap_err();
+    assert!(err.to_string().contains("line 1"), "{err}");
 }
 
 /// 2,400 seeded mutations of a checkpoint (truncations, byte flips anywhere, byte flips

@@ -234,7 +234,8 @@ fn a_break_is_stepped_then_the_rebuild_refused() {
     let before = g.state().clone();
     let err = gpu.advance(&mut g, 10).unwrap_err();
     assert!(
-        matches!(&err, DemError::Unsupported(m) if m.contains(&format!("step {}", k + 1)) && m.contains("face bond broke")),
+        matches!(&err, DemError::Unsupported(m) if m.contains(&format!("step {}", k + 1))
+            && m.contains("face bond broke") && m.contains("finds 1 candidate pairs")),
         "{err}"
     );
     assert!(
@@ -536,4 +537,117 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         "{n} contacts ({capped} at the Coulomb cap): worst relative F {worst_f:.2e}, xi {worst_xi:.2e}"
     );
     assert!(capped > 50, "the grid reaches the cap: {capped}");
+}
+
+/// 27 two-tet rocks on a 3³ lattice 5 cm apart, spun and drifting at up to 12.6 m/s
+/// (`(1.5, −1, 0.5)·(1 + i + j + k)` m/s), plus `approach` m/s towards the centre, no
+/// gravity: rebuilds without candidates, and with an approach, later with candidates.
+fn converging_rocks(approach: f64) -> World {
+    let mut w = World::new(config(2e-8, DVec3::ZERO), vec![], vec![]).unwrap();
+    let l = law(1e-6);
+    for i in 0..3 {
+        for j in 0..3 {
+            for k in 0..3 {
+                let o = [i, j, k].map(|c| c as f64 * 0.05);
+                let to_centre = DVec3::splat(0.05) - DVec3::from(o);
+                let v = to_centre.normalize_or_zero() * approach
+                    + DVec3::new(1.5, -1.0, 0.5) * (1 + i + j + k) as f64;
+                w.add_bonded_rock(
+                    &two_tets(o),
+                    R_D,
+                    RHO,
+                    &l,
+                    v,
+                    DVec3::new(5.0 * i as f64, 20.0, -10.0 * k as f64),
+                )
+                .unwrap();
+            }
+        }
+    }
+    assert!(w.state().pairs.pairs.is_empty());
+    w
+}
+
+/// Rebuilds the device does itself: 27 rocks flying apart at up to 12.6 m/s, 4000 steps;
+/// every rebuild finds no candidates (the rocks stay centimetres apart), so it is a new Verlet
+/// reference, at the same steps as on the CPU (the same number of rebuilds, the same
+/// references: positions within 1e-12 m) and the states agree as in
+/// `bonded_rocks_match_the_cpu`.
+#[test]
+fn rebuilds_without_candidates_match_the_cpu() {
+    let Some(mut gpu) = gpu() else { return };
+    let mut on_cpu = converging_rocks(0.0);
+    let mut on_gpu = on_cpu.clone();
+    let r0 = on_cpu.state().events.rebuilds;
+    let mut cpu = CpuBackend::new(1).unwrap();
+    for _ in 0..4 {
+        cpu.advance(&mut on_cpu, 1000).unwrap();
+        gpu.advance(&mut on_gpu, 1000).unwrap();
+    }
+    let (sc, sg) = (on_cpu.state(), on_gpu.state());
+    eprintln!(
+        "rebuilds: cpu {}, gpu {}",
+        sc.events.rebuilds - r0,
+        sg.events.rebuilds - r0
+    );
+    assert!(sc.events.rebuilds - r0 >= 3, "the test rebuilds");
+    assert_eq!(sc.events.rebuilds, sg.events.rebuilds);
+    assert_eq!(sc.rebuild_pending, sg.rebuild_pending);
+    for (a, b) in sc.verlet_reference.iter().zip(&sg.verlet_reference) {
+        assert!((*a - *b).length() < 1e-12, "{a} vs {b}");
+    }
+    let d = body_differences(&on_cpu, &on_gpu);
+    assert!(
+        d[0] < 1e-12 && d[1] < 1e-9 && d[2] < 1e-9 && d[4] < 1e-7,
+        "{d:?}"
+    );
+}
+
+/// The device broad phase against the CPU's: 27 rocks converging at 20 m/s; the first
+/// rebuild whose sphere pairs are not all bonded is refused by the GPU, naming the step
+/// and the count; the CPU at that step (after the same rebuilds without candidates) has
+/// exactly that many sphere pairs (`krossa_contact::sphere_pairs` less the bonded ones).
+#[test]
+fn device_broad_phase_counts_the_cpu_sphere_pairs() {
+    let Some(mut gpu) = gpu() else { return };
+    let start = converging_rocks(20.0);
+    let mut g = start.clone();
+    let err = gpu.advance(&mut g, 200_000).unwrap_err();
+    let DemError::Unsupported(msg) = &err else {
+        panic!("{err}")
+    };
+    let grab = |after: &str| -> u64 {
+        let tail = &msg[msg.find(after).unwrap_or_else(|| panic!("{msg}")) + after.len()..];
+        tail.split(|c: char| !c.is_ascii_digit())
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let (step, candidates) = (grab("step "), grab("finds "));
+    assert!(
+        *g.state() == *start.state(),
+        "a refused advance leaves the world as it was"
+    );
+    let mut w = start.clone();
+    let mut cpu = CpuBackend::new(1).unwrap();
+    cpu.advance(&mut w, step).unwrap();
+    let b = w.bodies();
+    let radii: Vec<f64> = (0..b.len())
+        .map(|i| b.core_radius_m[i] + b.dilation_m[i])
+        .collect();
+    let mut pairs = Vec::new();
+    krossa_contact::sphere_pairs(&b.position, &radii, &b.active, w.skin_m(), &mut pairs);
+    let bonds = w.bonds().unwrap();
+    pairs.retain(|p| !bonds.is_bonded(p[0], p[1]));
+    eprintln!(
+        "refused at step {step}: {candidates} candidates, CPU sphere pairs {}",
+        pairs.len()
+    );
+    assert!(candidates > 0);
+    assert_eq!(candidates, pairs.len() as u64, "{msg}");
+    // And the step before, the CPU had none: the GPU refused at the first such rebuild.
+    let mut w = start.clone();
+    cpu.advance(&mut w, step - 1).unwrap();
+    assert!(w.state().pairs.pairs.is_empty());
 }

@@ -273,7 +273,7 @@ pub fn run_scenario(
     threads: Option<usize>,
     resume: Option<&Path>,
     ascii_vtu: bool,
-    backend: BackendKind,
+    backend: Option<BackendKind>,
 ) -> Result<CrusherSummary> {
     let (scenario, mut crusher) = load_text(text, scenario_path)?;
     let schedule = Schedule::new(
@@ -308,6 +308,10 @@ pub fn run_scenario(
         }
         None => None,
     };
+    let backend = backend.unwrap_or(scenario.backend);
+    backend
+        .check(&world)
+        .with_context(|| format!("{}: backend {}", scenario_path.display(), backend.name()))?;
     let mut cpu = backend.create(threads.unwrap_or(scenario.threads))?;
     interrupt::install()?;
     let dir = RunDir::open(out, &world, &schedule, resume_time, ascii_vtu, "crusher")?;
@@ -622,7 +626,7 @@ pub fn run(args: &CrusherArgs) -> Result<()> {
                 a.threads,
                 a.resume.as_deref(),
                 a.ascii_vtu,
-                a.backend.unwrap_or_default(),
+                a.backend,
             )?;
             print_summary(&a.scenario.display().to_string(), &s);
             println!("{}", a.out.display());
@@ -633,15 +637,7 @@ pub fn run(args: &CrusherArgs) -> Result<()> {
             for (name, text) in [("half-feed", DEMO_HALF), ("full-feed", DEMO_FULL)] {
                 let path = PathBuf::from(format!("demo-{name}.toml"));
                 let dir = out.join(name);
-                let s = run_scenario(
-                    text,
-                    &path,
-                    &dir,
-                    Some(*threads),
-                    None,
-                    false,
-                    BackendKind::Cpu,
-                )?;
+                let s = run_scenario(text, &path, &dir, Some(*threads), None, false, None)?;
                 print_summary(name, &s);
             }
             let md = super::crusher_compare::compare_dirs(

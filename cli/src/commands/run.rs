@@ -352,6 +352,8 @@ pub fn run(args: &RunArgs) -> Result<()> {
     }
     let threads = args.threads.unwrap_or(scenario.threads);
     let kind = args.backend.unwrap_or(scenario.backend);
+    kind.check(&world)
+        .with_context(|| format!("{}: backend {}", args.scenario.display(), kind.name()))?;
     let mut cpu = kind.create(threads)?;
     let out = &args.out;
     interrupt::install()?;

@@ -17,7 +17,7 @@ pub(super) const SPRING_BYTES: usize = 64;
 /// Bytes of one `FaceOut`.
 pub(super) const FACE_OUT_BYTES: usize = 160;
 /// Bytes of `Params`.
-pub(super) const PARAMS_BYTES: usize = 224;
+pub(super) const PARAMS_BYTES: usize = 256;
 /// Words of the control block.
 pub(super) const CONTROL_WORDS: usize = 8;
 /// `FaceOut.broke.x` of a face broken before the upload.
@@ -79,8 +79,14 @@ impl Reader<'_> {
     }
 }
 
+/// Words of the broad phase's hash table for `n` bodies (a power of two, at least 2n).
+pub(super) fn grid_buckets(n: usize) -> usize {
+    (2 * n).max(64).next_power_of_two()
+}
+
 /// `Params`: the bond law (a zero law without bonds), gravity, domain, dt, half skin,
-/// counts.
+/// counts, the broad phase's hash mask and cell (the CPU's: 2 r_max + skin, r_max over
+/// the active bodies' bounding radii).
 pub(super) fn params(world: &World, n_faces: u32) -> Vec<u8> {
     let mut w = Bytes::default();
     let law = world
@@ -98,8 +104,16 @@ pub(super) fn params(world: &World, n_faces: u32) -> Vec<u8> {
     w.vec4(c.domain_max_m, 0.0);
     w.f64(c.time_step_s);
     w.f64(0.5 * world.skin_m);
-    w.u32(world.state.bodies.len() as u32);
+    let b = &world.state.bodies;
+    w.u32(b.len() as u32);
     w.u32(n_faces);
+    w.u32(grid_buckets(b.len()) as u32 - 1);
+    w.u32(0);
+    let r_max = (0..b.len())
+        .filter(|&i| b.active[i])
+        .map(|i| b.core_radius_m[i] + b.dilation_m[i])
+        .fold(0.0f64, f64::max);
+    w.f64(2.0 * r_max + world.skin_m);
     w.pad_to(PARAMS_BYTES);
     w.0
 }
@@ -113,7 +127,10 @@ pub(super) fn bodies(world: &World, omega: &[DVec3]) -> Vec<u8> {
         w.vec4(b.position[i], b.mass_kg[i]);
         w.vec4(b.velocity[i], if b.active[i] { 1.0 } else { 0.0 });
         w.quat(b.rotation[i]);
-        w.vec4(b.angular_momentum_body[i], 0.0);
+        w.vec4(
+            b.angular_momentum_body[i],
+            b.core_radius_m[i] + b.dilation_m[i],
+        );
         w.vec4(b.inertia_kg_m2[i], b.core_radius_m[i]);
         w.vec4(b.force[i], 0.0);
         w.vec4(b.torque[i], 0.0);
@@ -124,10 +141,11 @@ pub(super) fn bodies(world: &World, omega: &[DVec3]) -> Vec<u8> {
     w.0
 }
 
-/// Writes the downloaded `Body` array back into the world's bodies.
+/// Writes the downloaded `Body` array back into the world's bodies and Verlet reference.
 pub(super) fn read_bodies(world: &mut World, bytes: &[u8]) {
     let r = Reader(bytes);
-    let b = &mut world.state.bodies;
+    let st = &mut world.state;
+    let b = &mut st.bodies;
     for i in 0..b.len() {
         let at = i * BODY_BYTES;
         b.position[i] = r.vec3(at);
@@ -136,6 +154,8 @@ pub(super) fn read_bodies(world: &mut World, bytes: &[u8]) {
         b.angular_momentum_body[i] = r.vec3(at + 96);
         b.force[i] = r.vec3(at + 160);
         b.torque[i] = r.vec3(at + 192);
+        st.verlet_reference[i] = r.vec3(at + 256);
+        st.verlet_reference_rotation[i] = r.quat(at + 288);
     }
 }
 

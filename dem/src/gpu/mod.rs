@@ -11,20 +11,32 @@
 //!
 //! **What runs on the device.** Each step: the half kick, drift and the
 //! Dullweber–Leimkuhler–McLachlan free rotation (`integrate.rs` line for line), ω, the NaN
-//! and domain guard and the Verlet check (`kick_drift`); the bond law on every face bond
-//! (`bond_faces`, the f64 twin of `krossa_fracture::node_spring_response` from
-//! [`krossa_fracture::law_wgsl_f64`], so the law has one home); the per-body gather of the
-//! bond forces in face order, the second half kick and ω (`gather_kick`). The elastic
-//! energy, the onset/break totals and the broken faces are tallied on the device and
-//! folded into the world's [`krossa_fracture::BondSet`] at the read-back.
+//! and domain guard and the Verlet check, exact as the CPU's (`kick_drift`); the bond law
+//! on every face bond (`bond_faces`, the f64 twin of `krossa_fracture::node_spring_response`
+//! from [`krossa_fracture::law_wgsl_f64`], so the law has one home); the per-body gather
+//! of the bond forces in face order, the second half kick and ω (`gather_kick`). The
+//! elastic energy, the onset/break totals and the broken faces are tallied on the device
+//! and folded into the world's [`krossa_fracture::BondSet`] at the read-back.
+//!
+//! **Rebuilds.** A step whose Verlet check (or a face broken the step before) calls for a
+//! rebuild latches; the other bodies finish their drift, the rest of the step and any
+//! later step of the batch do nothing. The host, which reads the 32-byte control block
+//! after every batch of 256 steps, then runs the device broad phase (`grid_clear`,
+//! `grid_insert`, `grid_count`: cell lists by hash of the CPU's cells, 2 r_max + skin,
+//! walked over the 27 neighbour cells, a body counted only in its own cell), which counts
+//! the CPU's sphere pairs less the bonded ones. None: the rebuild is only a new Verlet
+//! reference (`rebuild_finish`), counted in [`crate::Events::rebuilds`], and the step
+//! goes on, as on the CPU. Any: the step needs the narrow phase, and is refused. The
+//! counts are integer atomics, so the result does not depend on the order of the lists.
 //!
 //! **What it refuses** ([`DemError::Unsupported`], the world left as it was at the call):
-//! walls; a world with body-body candidate pairs (contacts: the device broad phase, narrow
-//! phase, contact law and histories are not written yet); and any step that would need a
-//! broad-phase rebuild (a core point that may have moved more than half the skin, a body
-//! leaving the domain, a face bond that broke in the step before). So it steps worlds of
-//! bonded rocks and free bodies whose candidate lists are empty and stay empty, exactly as
-//! the CPU would, or says it cannot.
+//! walls; a world with body-body candidate pairs or excluded pairs; a rebuild that finds
+//! candidates (contacts: the device narrow phase, contact law kernels and histories are not
+//! written yet; the contact law's WGSL twin is, `krossa_contact::law_wgsl_f64`); a body
+//! leaving the domain; a Verlet check within 1e-12 of half the skin (where the two acos may
+//! round apart); a world whose arrays exceed the adapter's binding size (lavapipe: 128 MiB,
+//! 419,430 bodies). So it steps worlds of bonded rocks and free bodies that never come
+//! within the skin of one another, exactly as the CPU would, or says why it cannot.
 //!
 //! **Precision: f64 on the device** (the adapter must have [`wgpu::Features::SHADER_F64`];
 //! lavapipe has it, and so do data-centre GPUs, the H100 at half its f32 rate). The
@@ -63,8 +75,18 @@ use wgpu::util::DeviceExt;
 use crate::integrate::angular_velocity;
 use crate::{Backend, DemError, PhaseTimes, World};
 
-/// The kernels of one step, in dispatch order (entry points of `step.wgsl`).
-const KERNELS: [&str; 4] = ["kick_drift", "bond_faces", "gather_kick", "finish_step"];
+/// The kernels of `step.wgsl`: one step's four in dispatch order, then the rebuild's
+/// broad phase (clear, insert, count) and its finish.
+const KERNELS: [&str; 8] = [
+    "kick_drift",
+    "bond_faces",
+    "gather_kick",
+    "finish_step",
+    "grid_clear",
+    "grid_insert",
+    "grid_count",
+    "rebuild_finish",
+];
 /// Invocations per workgroup of the per-body and per-face kernels.
 const WORKGROUP: u32 = 64;
 /// Steps recorded per command buffer (a submission each).
@@ -198,6 +220,7 @@ impl GpuBackend {
                 storage(4, false),
                 storage(5, true),
                 storage(6, false),
+                storage(7, false),
             ],
         });
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -328,7 +351,18 @@ impl GpuBackend {
                 st.pairs.pairs.len()
             ));
         }
-        if st.bodies.len() >= u32::MAX as usize / 2 {
+        if !st.excluded.is_empty() {
+            return Some(format!(
+                "excluded pairs on the GPU backend: not yet ({} in this world)",
+                st.excluded.len()
+            ));
+        }
+        if st.verlet_reference.len() != st.bodies.len()
+            || st.verlet_reference_rotation.len() != st.bodies.len()
+        {
+            return Some("a world without a Verlet reference for every body".into());
+        }
+        if st.bodies.len() >= u32::MAX as usize / 4 {
             return Some(format!(
                 "{} bodies: too many for u32 indices",
                 st.bodies.len()
@@ -367,6 +401,29 @@ impl GpuBackend {
                 vec![0; 4 * (b.len() + 1)],
             ],
         };
+        // Every array is one binding: it must fit the adapter's binding and buffer limits
+        // (lavapipe: 128 MiB, i.e. 419,430 bodies; data-centre GPUs: up to 4 GiB).
+        let limits = self.device.limits();
+        let cap = limits
+            .max_storage_buffer_binding_size
+            .min(limits.max_buffer_size);
+        for (name, len, per) in [
+            ("bodies", b.len() * layout::BODY_BYTES, layout::BODY_BYTES),
+            ("face bonds", faces.len(), layout::FACE_BYTES),
+            ("springs", springs.len(), 3 * layout::SPRING_BYTES),
+            ("face outputs", face_out.len(), layout::FACE_OUT_BYTES),
+        ] {
+            if len as u64 > cap {
+                return Err(DemError::Unsupported(format!(
+                    "the {name} need {len} bytes in one binding; {} allows {cap} (at most \
+                     {} of them on this adapter)",
+                    self.info.name,
+                    cap / per as u64
+                )));
+            }
+        }
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let rw = wgpu::BufferUsages::STORAGE
             | wgpu::BufferUsages::COPY_SRC
             | wgpu::BufferUsages::COPY_DST;
@@ -394,11 +451,16 @@ impl GpuBackend {
         let face_out = buffer("face_out", &face_out, rw);
         let incidence = buffer("incidence", &incidence, ro);
         let control = buffer("control", &[0u8; 4 * layout::CONTROL_WORDS], rw);
+        let grid = buffer(
+            "grid",
+            &vec![0u8; 4 * (layout::grid_buckets(b.len()) + b.len())],
+            rw,
+        );
         let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("krossa step"),
             layout: &self.layout,
             entries: &[
-                &params, &bodies, &faces, &springs, &face_out, &incidence, &control,
+                &params, &bodies, &faces, &springs, &face_out, &incidence, &control, &grid,
             ]
             .iter()
             .enumerate()
@@ -408,6 +470,14 @@ impl GpuBackend {
             })
             .collect::<Vec<_>>(),
         });
+        for (kind, scope) in [("validation", validation), ("out of memory", scope)] {
+            if let Some(e) = pollster::block_on(scope.pop()) {
+                return Err(DemError::Gpu(format!(
+                    "{}: uploading the world ({kind}): {e}",
+                    self.info.name
+                )));
+            }
+        }
         self.res = Some(Resources {
             n_bodies: b.len(),
             n_faces,
@@ -471,6 +541,28 @@ impl GpuBackend {
         Ok(out)
     }
 
+    /// Records one compute pass (the step's bind group set) and submits it.
+    fn record(
+        &self,
+        res: &Resources,
+        f: impl FnOnce(&mut wgpu::ComputePass<'_>, &[wgpu::ComputePipeline]),
+    ) {
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("steps"),
+            });
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("steps"),
+                timestamp_writes: None,
+            });
+            pass.set_bind_group(0, &res.bind_group, &[]);
+            f(&mut pass, &self.pipelines);
+        }
+        self.queue.submit([encoder.finish()]);
+    }
+
     /// Runs `steps` steps on the device and folds the result into `world`.
     fn run(&mut self, world: &mut World, steps: u64) -> Result<(), DemError> {
         let res = self.res.as_ref().ok_or_else(|| {
@@ -484,37 +576,32 @@ impl GpuBackend {
         self.queue.write_buffer(&res.control, 0, &bytes);
         let groups = |n: usize| (n as u32).div_ceil(WORKGROUP).max(1);
         let (gb, gf) = (groups(res.n_bodies), groups(res.n_faces));
-        let mut left = steps;
-        while left > 0 {
-            let batch = left.min(STEPS_PER_SUBMIT);
-            let mut encoder = self
-                .device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                    label: Some("steps"),
-                });
-            {
-                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some("steps"),
-                    timestamp_writes: None,
-                });
-                pass.set_bind_group(0, &res.bind_group, &[]);
-                for _ in 0..batch {
-                    for (p, n) in self.pipelines.iter().zip([gb, gf, gb, 1]) {
+        let gg = groups(layout::grid_buckets(res.n_bodies));
+        let step0 = world.state.step;
+        let mut rebuilds = 0u64;
+        // Steps in batches; after each, the control block alone is read: a latched step is
+        // either a rebuild the device can do (no candidates: finish the step, go on) or a
+        // refusal.
+        loop {
+            let done = u64::from(layout::Reader(&self.download(&[&res.control])?[0]).u32(0));
+            let left = steps - done.min(steps);
+            if left == 0 {
+                break;
+            }
+            self.record(res, |pass, pipes| {
+                for _ in 0..left.min(STEPS_PER_SUBMIT) {
+                    for (p, n) in pipes[..4].iter().zip([gb, gf, gb, 1]) {
                         pass.set_pipeline(p);
                         pass.dispatch_workgroups(n, 1, 1);
                     }
                 }
+            });
+            let c = self.download(&[&res.control])?;
+            let r = layout::Reader(&c[0]);
+            let (latch_step, why, bad) = (r.u32(4), r.u32(8), r.u32(16));
+            if latch_step == layout::NONE {
+                continue;
             }
-            self.queue.submit([encoder.finish()]);
-            left -= batch;
-        }
-        let bufs = [&res.control, &res.bodies, &res.springs, &res.face_out];
-        let down = self.download(&bufs)?;
-        let r = layout::Reader(&down[0]);
-        let (done, latch_step, why, pending, bad) =
-            (r.u32(0), r.u32(4), r.u32(8), r.u32(12) != 0, r.u32(16));
-        let step0 = world.state.step;
-        if latch_step != layout::NONE {
             let at = step0 + u64::from(latch_step) + 1;
             if why & 4 != 0 {
                 return Err(DemError::NonFinite {
@@ -524,20 +611,56 @@ impl GpuBackend {
             }
             let mut reasons = Vec::new();
             if why & 1 != 0 {
-                reasons.push("a core point may have moved more than half the skin");
-            }
-            if why & 2 != 0 {
-                reasons.push("a body left the domain");
+                reasons.push("a core point moved more than half the skin");
             }
             if why & 8 != 0 {
                 reasons.push("a face bond broke");
             }
+            if why & (2 | 16) == 0 {
+                // The broad phase on the device: how many candidates would the rebuild
+                // find?
+                self.record(res, |pass, pipes| {
+                    for (p, n) in pipes[4..7].iter().zip([gg, gb, gb]) {
+                        pass.set_pipeline(p);
+                        pass.dispatch_workgroups(n, 1, 1);
+                    }
+                });
+                let c = self.download(&[&res.control])?;
+                let candidates = layout::Reader(&c[0]).u32(28);
+                if candidates == 0 {
+                    // A new Verlet reference is the whole rebuild; then the rest of the step.
+                    self.record(res, |pass, pipes| {
+                        for (p, n) in pipes[7..8].iter().chain(&pipes[1..4]).zip([gb, gf, gb, 1]) {
+                            pass.set_pipeline(p);
+                            pass.dispatch_workgroups(n, 1, 1);
+                        }
+                    });
+                    rebuilds += 1;
+                    continue;
+                }
+                return Err(DemError::Unsupported(format!(
+                    "step {at} needs a broad-phase rebuild ({}) that finds {candidates} \
+                     candidate pairs: body-body contacts on the GPU backend: not yet; the \
+                     world is left at step {step0}",
+                    reasons.join("; ")
+                )));
+            }
+            if why & 2 != 0 {
+                reasons.push("a body left the domain");
+            }
+            if why & 16 != 0 {
+                reasons.push("the Verlet check is within round-off of half the skin");
+            }
             return Err(DemError::Unsupported(format!(
-                "step {at} needs a broad-phase rebuild ({}), which the GPU backend does \
-                 not do yet; the world is left at step {step0}",
+                "step {at} needs the CPU ({}), which the GPU backend does not do yet; the \
+                 world is left at step {step0}",
                 reasons.join("; ")
             )));
         }
+        let bufs = [&res.control, &res.bodies, &res.springs, &res.face_out];
+        let down = self.download(&bufs)?;
+        let r = layout::Reader(&down[0]);
+        let (done, pending) = (r.u32(0), r.u32(12) != 0);
         if u64::from(done) != steps {
             return Err(DemError::Unsupported(format!(
                 "GPU backend: {done} of {steps} steps ran (internal)"
@@ -567,6 +690,13 @@ impl GpuBackend {
             broke.sort_unstable();
             totals.broken_faces += broke.len() as u64;
             let broken: Vec<u32> = broke.iter().map(|&(_, f)| f).collect();
+            // On the device these faces are now broken before the next advance (whose
+            // step numbers start again at 0).
+            for &f in &broken {
+                let at = f as u64 * layout::FACE_OUT_BYTES as u64 + 144;
+                self.queue
+                    .write_buffer(&res.face_out, at, &layout::BROKE_BEFORE.to_le_bytes());
+            }
             let mut next = bonds.clone();
             next.apply_evaluated_state(springs, &broken, totals)?;
             bond_update = Some((next, broken, energy));
@@ -583,7 +713,8 @@ impl GpuBackend {
             st.bond_energy_j = energy;
             st.broken_faces.extend_from_slice(&broken);
         }
-        st.rebuild_pending |= pending;
+        st.rebuild_pending = pending;
+        st.events.rebuilds += rebuilds;
         Ok(())
     }
 }

@@ -13,15 +13,16 @@ struct Params {
     half_skin: f64,         // m
     n_bodies: u32,
     n_faces: u32,
+    grid_mask: u32,         // cell hash table size - 1 (a power of two minus one)
     _pad0: u32,
-    _pad1: u32,
+    cell_size: f64,         // 2 r_max + skin (m), the CPU's `sphere_pairs` cell
 }
 
 struct Body {
     x: vec4<f64>,           // position (m), w: mass (kg)
     v: vec4<f64>,           // velocity (m/s), w: 1 active, 0 not
     q: vec4<f64>,           // orientation (body -> world), xyzw
-    l: vec4<f64>,           // body-frame angular momentum (kg m^2/s)
+    l: vec4<f64>,           // body-frame angular momentum (kg m^2/s), w: bounding radius (m)
     inertia: vec4<f64>,     // principal inertia (kg m^2), w: core radius (m)
     f: vec4<f64>,           // force of the last evaluation (N)
     t: vec4<f64>,           // torque of the last evaluation (N m)
@@ -56,11 +57,14 @@ const C_LATCH_STEP: u32 = 1u;   // first device step that needs the CPU (NONE: n
 const C_LATCH_WHY: u32 = 2u;    // WHY_* bits of that step
 const C_PENDING: u32 = 3u;      // a face broke: the next step must rebuild
 const C_BAD_BODY: u32 = 4u;     // first body with a non-finite state
+const C_HALTED: u32 = 5u;       // the latched step is over: later steps do nothing
+const C_CANDIDATES: u32 = 7u;   // sphere pairs the device broad phase found
 
 const WHY_REBUILD: u32 = 1u;    // a core point may have moved more than half the skin
 const WHY_DOMAIN: u32 = 2u;     // a body left the domain
 const WHY_NONFINITE: u32 = 4u;  // a body's state is not finite
 const WHY_PENDING: u32 = 8u;    // a face broke in the step before
+const WHY_AMBIGUOUS: u32 = 16u; // the Verlet check within round-off of half the skin
 
 @group(0) @binding(0) var<storage, read> params: Params;
 @group(0) @binding(1) var<storage, read_write> bodies: array<Body>;
@@ -71,6 +75,9 @@ const WHY_PENDING: u32 = 8u;    // a face broke in the step before
 // then `face << 1 | side` (side 0: the body is the face's a).
 @group(0) @binding(5) var<storage, read> incidence: array<u32>;
 @group(0) @binding(6) var<storage, read_write> control: array<atomic<u32>, 8>;
+// The broad phase's cell lists: words 0..=grid_mask the heads of the hash buckets, then
+// one `next` word per body (NONE ends a list).
+@group(0) @binding(7) var<storage, read_write> grid: array<atomic<u32>>;
 
 // ---- quaternions and the integrator (glam's formulas, `integrate.rs` line for line) ----
 
@@ -164,6 +171,23 @@ fn angular_velocity(q: vec4<f64>, l: vec3<f64>, inertia: vec3<f64>) -> vec3<f64>
     return qrot(q, l / inertia);
 }
 
+// acos(c) for c in [0, 1], f64: an f32 seed refined by Newton on cos a = c with the f64
+// sin/cos above (the f32 seed is within 1e-3 rad; three steps reach round-off). Near
+// c = 1 acos is ill-conditioned in any precision; the Verlet check only needs it where
+// the cheap bound passed a quarter skin.
+fn half_angle(c_in: f64) -> f64 {
+    let c = clamp(c_in, 0.0, 1.0);
+    var a = f64(acos(f32(c)));
+    for (var k = 0u; k < 3u; k += 1u) {
+        let sc = sin_cos_small(a);
+        if (sc.x <= 0.0) {
+            break;
+        }
+        a = a + (sc.y - c) / sc.x;
+    }
+    return a;
+}
+
 fn finite(x: f64) -> bool {
     // NaN fails every comparison.
     return abs(x) <= 1.7976931348623157e308;
@@ -181,6 +205,10 @@ fn latched() -> bool {
     return atomicLoad(&control[C_LATCH_STEP]) != NONE;
 }
 
+fn halted() -> bool {
+    return atomicLoad(&control[C_HALTED]) != 0u;
+}
+
 fn latch(why: u32) {
     atomicMin(&control[C_LATCH_STEP], atomicLoad(&control[C_STEP]));
     atomicOr(&control[C_LATCH_WHY], why);
@@ -193,7 +221,9 @@ fn latch(why: u32) {
 @compute @workgroup_size(64)
 fn kick_drift(@builtin(global_invocation_id) gid: vec3<u32>) {
     let i = gid.x;
-    if (latched()) {
+    // Not `latched()`: a latch of this very step must not stop the other bodies' drift
+    // (the host may rebuild and finish the step).
+    if (halted()) {
         return;
     }
     if (i == 0u && atomicLoad(&control[C_PENDING]) != 0u) {
@@ -231,12 +261,21 @@ fn kick_drift(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (any(x < params.domain_min.xyz) || any(x > params.domain_max.xyz)) {
         latch(WHY_DOMAIN);
     }
-    // The cheap bound of `moved_since_rebuild`: |Δx| + π |Δq.xyz| ρ ≥ |Δx| + θ ρ. Where
-    // it exceeds half the skin the CPU might rebuild (its exact θ can say no): refuse.
+    // `moved_since_rebuild`: the cheap bound |Δx| + π |Δq.xyz| ρ, and above a quarter
+    // skin the exact |Δx| + θ ρ, θ = 2 acos |q_ref · q| (Newton in f64, see `half_angle`).
+    // A body within 1e-12 of half the skin, where the two acos may round apart, is
+    // refused rather than guessed.
     let dq = qmul(qconj(b.qr), b.q);
-    let d = length(x - b.xr.xyz) + 3.141592653589793 * length(dq.xyz) * b.inertia.w;
-    if (!(d <= params.half_skin)) {
+    let rho = b.inertia.w;
+    let dx = length(x - b.xr.xyz);
+    var d = dx + 3.141592653589793 * length(dq.xyz) * rho;
+    if (d > 0.5 * params.half_skin) {
+        d = dx + 2.0 * half_angle(abs(dot(b.qr, b.q))) * rho;
+    }
+    if (!(d <= params.half_skin * (1.0 + 1e-12))) {
         latch(WHY_REBUILD);
+    } else if (d > params.half_skin * (1.0 - 1e-12)) {
+        latch(WHY_AMBIGUOUS);
     }
 }
 
@@ -345,10 +384,130 @@ fn gather_kick(@builtin(global_invocation_id) gid: vec3<u32>) {
     bodies[i] = b;
 }
 
-// Closes the step (one invocation).
+// Closes the step (one invocation): counts it, or halts after a latched one.
 @compute @workgroup_size(1)
 fn finish_step() {
-    if (!latched()) {
+    if (halted()) {
+        return;
+    }
+    if (latched()) {
+        atomicStore(&control[C_HALTED], 1u);
+    } else {
         atomicAdd(&control[C_STEP], 1u);
     }
+}
+
+// ---- the broad phase of a rebuild: cell lists by hash, then the sphere pairs ----
+// The host runs these when a step latched for a rebuild (and nothing else): the
+// candidates are the CPU's `sphere_pairs` (|c_i - c_j| < r_i + r_j + skin, i < j, both
+// active, cells of 2 r_max + skin) less the bonded pairs; their count decides: none, and
+// the rebuild is only a new Verlet reference (`rebuild_finish`); any, and the step needs
+// the narrow phase, which the GPU backend does not have yet.
+
+fn cell_of(x: vec3<f64>) -> vec3<i32> {
+    return vec3<i32>(floor(x / params.cell_size));
+}
+
+fn bucket(c: vec3<i32>) -> u32 {
+    let h = (u32(c.x) * 73856093u) ^ (u32(c.y) * 19349663u) ^ (u32(c.z) * 83492791u);
+    return h & params.grid_mask;
+}
+
+@compute @workgroup_size(64)
+fn grid_clear(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if (gid.x <= params.grid_mask) {
+        atomicStore(&grid[gid.x], NONE);
+    }
+    if (gid.x == 0u) {
+        atomicStore(&control[C_CANDIDATES], 0u);
+    }
+}
+
+@compute @workgroup_size(64)
+fn grid_insert(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i >= params.n_bodies) {
+        return;
+    }
+    let b = bodies[i];
+    if (b.v.w == 0.0 || !finite3(b.x.xyz)) {
+        return;
+    }
+    let old = atomicExchange(&grid[bucket(cell_of(b.x.xyz))], i);
+    atomicStore(&grid[params.grid_mask + 1u + i], old);
+}
+
+// Whether elements i and j share a face bond that is not broken (`BondSet::is_bonded`).
+fn bonded(i: u32, j: u32) -> bool {
+    let n = params.n_bodies;
+    for (var k = incidence[i]; k < incidence[i + 1u]; k += 1u) {
+        let code = incidence[n + 1u + k];
+        let f = code >> 1u;
+        var other = faces[f].ab.x;
+        if ((code & 1u) == 0u) {
+            other = faces[f].ab.y;
+        }
+        if (other == j && face_out[f].broke.x == 0u) {
+            return true;
+        }
+    }
+    return false;
+}
+
+@compute @workgroup_size(64)
+fn grid_count(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i >= params.n_bodies) {
+        return;
+    }
+    let b = bodies[i];
+    if (b.v.w == 0.0 || !finite3(b.x.xyz)) {
+        return;
+    }
+    let ci = cell_of(b.x.xyz);
+    let skin = 2.0 * params.half_skin;
+    var found = 0u;
+    for (var dx = -1; dx <= 1; dx += 1) {
+        for (var dy = -1; dy <= 1; dy += 1) {
+            for (var dz = -1; dz <= 1; dz += 1) {
+                let key = ci + vec3<i32>(dx, dy, dz);
+                var j = atomicLoad(&grid[bucket(key)]);
+                while (j != NONE) {
+                    let o = bodies[j];
+                    // A bucket holds every cell hashed to it: count j only in its own cell.
+                    if (j > i && all(cell_of(o.x.xyz) == key)) {
+                        let reach = b.l.w + o.l.w + skin;
+                        let d = b.x.xyz - o.x.xyz;
+                        if (dot(d, d) < reach * reach && !bonded(i, j)) {
+                            found += 1u;
+                        }
+                    }
+                    j = atomicLoad(&grid[params.grid_mask + 1u + j]);
+                }
+            }
+        }
+    }
+    if (found > 0u) {
+        atomicAdd(&control[C_CANDIDATES], found);
+    }
+}
+
+// A rebuild with no candidates: the new Verlet reference; the latch, halt and pending
+// rebuild cleared, so the host can finish the step.
+@compute @workgroup_size(64)
+fn rebuild_finish(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i == 0u) {
+        atomicStore(&control[C_LATCH_STEP], NONE);
+        atomicStore(&control[C_LATCH_WHY], 0u);
+        atomicStore(&control[C_PENDING], 0u);
+        atomicStore(&control[C_HALTED], 0u);
+    }
+    if (i >= params.n_bodies) {
+        return;
+    }
+    var b = bodies[i];
+    b.xr = vec4<f64>(b.x.xyz, 0.0);
+    b.qr = b.q;
+    bodies[i] = b;
 }
