@@ -76,7 +76,7 @@ result = {
         "passed": parity_rc == 0,
         "tests": re.findall(r"test (\w+) \.\.\. (ok|FAILED)", parity),
         "measured": [l for l in parity.splitlines()
-                     if l.startswith("step ") or "contacts (" in l or l.startswith("drift")],
+                     if l.startswith(("step ", "drift", "rebuilds:", "refused at")) or "contacts (" in l],
     },
     "gpu_small": beds("gpu-small.txt"),
     "gpu_large": beds("gpu-large.txt"),

@@ -651,3 +651,85 @@ fn device_broad_phase_counts_the_cpu_sphere_pairs() {
     cpu.advance(&mut w, step - 1).unwrap();
     assert!(w.state().pairs.pairs.is_empty());
 }
+
+/// The device state is never state: a fresh GPU backend, one that stepped this world
+/// before, and one that stepped another world in between give bit-identical worlds; and a
+/// checkpoint written after a GPU advance, restored and continued on the GPU, equals the
+/// uninterrupted GPU run (the backend re-uploads whenever the world's revision is not
+/// the one it left).
+#[test]
+fn gpu_scratch_and_checkpoints_never_change_a_result() {
+    let Some(mut g1) = gpu() else { return };
+    let Some(mut g2) = gpu() else { return };
+    let mut a1 = bonded_rocks();
+    let mut a2 = a1.clone();
+    let mut other = converging_rocks(0.0);
+    g1.advance(&mut a1, 400).unwrap();
+    g2.advance(&mut a2, 200).unwrap();
+    g2.advance(&mut other, 300).unwrap();
+    g2.advance(&mut a2, 200).unwrap();
+    assert!(
+        a1.state() == a2.state(),
+        "another world in between changed the result"
+    );
+    let bytes = a1.checkpoint_bytes().unwrap();
+    g1.advance(&mut a1, 300).unwrap();
+    let mut restored = a2.clone();
+    restored.restore_checkpoint(&bytes).unwrap();
+    g2.advance(&mut restored, 300).unwrap();
+    assert!(
+        a1.state() == restored.state(),
+        "restore and continue differs"
+    );
+}
+
+/// A body leaving the domain: the three bonded rocks in a domain whose upper x bound is
+/// 20 µm beyond rock 1's leading element (thrown at 1 m/s in x): the element is
+/// deactivated at the same step as on the CPU, counted, the rebuild that follows finds no
+/// candidates, and the run goes on matching the CPU (tolerances of
+/// `bonded_rocks_match_the_cpu`).
+#[test]
+fn leaving_the_domain_matches_the_cpu() {
+    let Some(mut gpu) = gpu() else { return };
+    let probe = bonded_rocks();
+    let x_max = probe
+        .bodies()
+        .position
+        .iter()
+        .map(|p| p.x)
+        .fold(f64::MIN, f64::max);
+    let mut cfg = probe.config().clone();
+    cfg.domain_max_m.x = x_max + 2e-5;
+    // The same rocks in the smaller domain (built as `bonded_rocks` builds them).
+    let mut on_cpu = World::new(cfg, vec![], vec![]).unwrap();
+    let l = law(1e-6);
+    let n = DVec3::ONE.normalize();
+    on_cpu
+        .add_bonded_rock(&two_tets([0.0; 3]), R_D, RHO, &l, DVec3::ZERO, DVec3::ZERO)
+        .unwrap();
+    on_cpu.set_velocity(0, -3.0 * n, DVec3::ZERO);
+    on_cpu.set_velocity(1, 3.0 * n, DVec3::ZERO);
+    on_cpu
+        .add_bonded_rock(
+            &two_tets([0.2, 0.0, 0.0]),
+            R_D,
+            RHO,
+            &l,
+            DVec3::new(1.0, 0.0, 0.5),
+            DVec3::new(0.0, 10.0, 50.0),
+        )
+        .unwrap();
+    let mut on_gpu = on_cpu.clone();
+    let mut cpu = CpuBackend::new(1).unwrap();
+    cpu.advance(&mut on_cpu, 3000).unwrap();
+    gpu.advance(&mut on_gpu, 3000).unwrap();
+    let (sc, sg) = (on_cpu.state(), on_gpu.state());
+    assert!(sc.events.left_domain >= 1, "the test leaves the domain");
+    assert_eq!(sc.events, sg.events);
+    assert_eq!(on_cpu.bodies().active, on_gpu.bodies().active);
+    let d = body_differences(&on_cpu, &on_gpu);
+    assert!(
+        d[0] < 1e-12 && d[1] < 1e-9 && d[2] < 1e-9 && d[4] < 1e-7,
+        "{d:?}"
+    );
+}

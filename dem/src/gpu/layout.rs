@@ -150,6 +150,7 @@ pub(super) fn read_bodies(world: &mut World, bytes: &[u8]) {
         let at = i * BODY_BYTES;
         b.position[i] = r.vec3(at);
         b.velocity[i] = r.vec3(at + 32);
+        b.active[i] = r.f64(at + 56) != 0.0;
         b.rotation[i] = r.quat(at + 64);
         b.angular_momentum_body[i] = r.vec3(at + 96);
         b.force[i] = r.vec3(at + 160);

@@ -24,7 +24,9 @@
 //! after every batch of 256 steps, then runs the device broad phase (`grid_clear`,
 //! `grid_insert`, `grid_count`: cell lists by hash of the CPU's cells, 2 r_max + skin,
 //! walked over the 27 neighbour cells, a body counted only in its own cell), which counts
-//! the CPU's sphere pairs less the bonded ones. None: the rebuild is only a new Verlet
+//! the CPU's sphere pairs less the bonded ones. A body that left the domain is deactivated
+//! on the device (as `check_bodies` does, counted in [`crate::Events::left_domain`]) and
+//! calls for the same rebuild. None: the rebuild is only a new Verlet
 //! reference (`rebuild_finish`), counted in [`crate::Events::rebuilds`], and the step
 //! goes on, as on the CPU. Any: the step needs the narrow phase, and is refused. The
 //! counts are integer atomics, so the result does not depend on the order of the lists.
@@ -32,8 +34,7 @@
 //! **What it refuses** ([`DemError::Unsupported`], the world left as it was at the call):
 //! walls; a world with body-body candidate pairs or excluded pairs; a rebuild that finds
 //! candidates (contacts: the device narrow phase, contact law kernels and histories are not
-//! written yet; the contact law's WGSL twin is, `krossa_contact::law_wgsl_f64`); a body
-//! leaving the domain; a Verlet check within 1e-12 of half the skin (where the two acos may
+//! written yet; the contact law's WGSL twin is, `krossa_contact::law_wgsl_f64`); a Verlet check within 1e-12 of half the skin (where the two acos may
 //! round apart); a world whose arrays exceed the adapter's binding size (lavapipe: 128 MiB,
 //! 419,430 bodies). So it steps worlds of bonded rocks and free bodies that never come
 //! within the skin of one another, exactly as the CPU would, or says why it cannot.
@@ -112,7 +113,8 @@ pub struct GpuAdapterInfo {
 }
 
 /// The GPU backend (wgpu): see the module docs for what it steps on the device and what
-/// it refuses.
+/// it refuses. Its [`Backend::phase_times`] count the whole advance (upload, kernels,
+/// control polls, read-back) as `integrate_s`; per-kernel times: [`Self::kernel_times`].
 pub struct GpuBackend {
     device: wgpu::Device,
     queue: wgpu::Queue,
@@ -616,7 +618,10 @@ impl GpuBackend {
             if why & 8 != 0 {
                 reasons.push("a face bond broke");
             }
-            if why & (2 | 16) == 0 {
+            if why & 2 != 0 {
+                reasons.push("a body left the domain");
+            }
+            if why & 16 == 0 {
                 // The broad phase on the device: how many candidates would the rebuild
                 // find?
                 self.record(res, |pass, pipes| {
@@ -645,12 +650,7 @@ impl GpuBackend {
                     reasons.join("; ")
                 )));
             }
-            if why & 2 != 0 {
-                reasons.push("a body left the domain");
-            }
-            if why & 16 != 0 {
-                reasons.push("the Verlet check is within round-off of half the skin");
-            }
+            reasons.push("the Verlet check is within round-off of half the skin");
             return Err(DemError::Unsupported(format!(
                 "step {at} needs the CPU ({}), which the GPU backend does not do yet; the \
                  world is left at step {step0}",
@@ -660,7 +660,7 @@ impl GpuBackend {
         let bufs = [&res.control, &res.bodies, &res.springs, &res.face_out];
         let down = self.download(&bufs)?;
         let r = layout::Reader(&down[0]);
-        let (done, pending) = (r.u32(0), r.u32(12) != 0);
+        let (done, pending, left) = (r.u32(0), r.u32(12) != 0, r.u32(24));
         if u64::from(done) != steps {
             return Err(DemError::Unsupported(format!(
                 "GPU backend: {done} of {steps} steps ran (internal)"
@@ -715,6 +715,7 @@ impl GpuBackend {
         }
         st.rebuild_pending = pending;
         st.events.rebuilds += rebuilds;
+        st.events.left_domain += u64::from(left);
         Ok(())
     }
 }

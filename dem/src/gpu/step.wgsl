@@ -58,10 +58,11 @@ const C_LATCH_WHY: u32 = 2u;    // WHY_* bits of that step
 const C_PENDING: u32 = 3u;      // a face broke: the next step must rebuild
 const C_BAD_BODY: u32 = 4u;     // first body with a non-finite state
 const C_HALTED: u32 = 5u;       // the latched step is over: later steps do nothing
+const C_LEFT: u32 = 6u;         // bodies deactivated for leaving the domain
 const C_CANDIDATES: u32 = 7u;   // sphere pairs the device broad phase found
 
 const WHY_REBUILD: u32 = 1u;    // a core point may have moved more than half the skin
-const WHY_DOMAIN: u32 = 2u;     // a body left the domain
+const WHY_DOMAIN: u32 = 2u;     // a body left the domain (deactivated; a rebuild follows)
 const WHY_NONFINITE: u32 = 4u;  // a body's state is not finite
 const WHY_PENDING: u32 = 8u;    // a face broke in the step before
 const WHY_AMBIGUOUS: u32 = 16u; // the Verlet check within round-off of half the skin
@@ -259,7 +260,16 @@ fn kick_drift(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let x = b.x.xyz;
     if (any(x < params.domain_min.xyz) || any(x > params.domain_max.xyz)) {
+        // `check_bodies` and `deactivate`: out of the run, counted, and a rebuild now.
+        b.v = vec4<f64>(0.0);
+        b.l = vec4<f64>(0.0, 0.0, 0.0, b.l.w);
+        b.f = vec4<f64>(0.0);
+        b.t = vec4<f64>(0.0);
+        b.w = vec4<f64>(0.0);
+        bodies[i] = b;
+        atomicAdd(&control[C_LEFT], 1u);
         latch(WHY_DOMAIN);
+        return;
     }
     // `moved_since_rebuild`: the cheap bound |Δx| + π |Δq.xyz| ρ, and above a quarter
     // skin the exact |Δx| + θ ρ, θ = 2 acos |q_ref · q| (Newton in f64, see `half_angle`).
