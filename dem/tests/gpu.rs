@@ -733,3 +733,37 @@ fn leaving_the_domain_matches_the_cpu() {
         "{d:?}"
     );
 }
+
+/// Cundall's local damping (`DemConfig::local_damping`, α = 0.3) on the device: the three
+/// bonded rocks of `bonded_rocks_match_the_cpu` in a damped world, 2000 steps, the same
+/// tolerances.
+#[test]
+fn local_damping_matches_the_cpu() {
+    let Some(mut gpu) = gpu() else { return };
+    let probe = bonded_rocks();
+    let mut cfg = probe.config().clone();
+    cfg.local_damping = 0.3;
+    let mut on_cpu = World::new(cfg, vec![], vec![]).unwrap();
+    let l = law(1e-6);
+    let n = DVec3::ONE.normalize();
+    on_cpu
+        .add_bonded_rock(&two_tets([0.0; 3]), R_D, RHO, &l, DVec3::ZERO, DVec3::ZERO)
+        .unwrap();
+    on_cpu.set_velocity(0, -3.0 * n, DVec3::ZERO);
+    on_cpu.set_velocity(1, 3.0 * n, DVec3::new(0.0, 0.0, 30.0));
+    let mut on_gpu = on_cpu.clone();
+    let mut cpu = CpuBackend::new(1).unwrap();
+    cpu.advance(&mut on_cpu, 2000).unwrap();
+    gpu.advance(&mut on_gpu, 2000).unwrap();
+    let d = body_differences(&on_cpu, &on_gpu);
+    eprintln!("local damping: {d:?}");
+    assert!(
+        d[0] < 1e-12 && d[1] < 1e-9 && d[2] < 1e-9 && d[4] < 1e-7,
+        "{d:?}"
+    );
+    let (sc, sg) = (on_cpu.state(), on_gpu.state());
+    assert_eq!(
+        sc.bonds.as_ref().unwrap().totals(),
+        sg.bonds.as_ref().unwrap().totals()
+    );
+}

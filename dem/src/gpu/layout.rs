@@ -114,6 +114,7 @@ pub(super) fn params(world: &World, n_faces: u32) -> Vec<u8> {
         .map(|i| b.core_radius_m[i] + b.dilation_m[i])
         .fold(0.0f64, f64::max);
     w.f64(2.0 * r_max + world.skin_m);
+    w.f64(c.local_damping);
     w.pad_to(PARAMS_BYTES);
     w.0
 }

@@ -14,7 +14,8 @@
 //! and domain guard and the Verlet check, exact as the CPU's (`kick_drift`); the bond law
 //! on every face bond (`bond_faces`, the f64 twin of `krossa_fracture::node_spring_response`
 //! from [`krossa_fracture::law_wgsl_f64`], so the law has one home); the per-body gather
-//! of the bond forces in face order, the second half kick and ω (`gather_kick`). The
+//! of the bond forces in face order, Cundall's local damping where the world has it,
+//! the second half kick and ω (`gather_kick`). The
 //! elastic energy, the onset/break totals and the broken faces are tallied on the device
 //! and folded into the world's [`krossa_fracture::BondSet`] at the read-back.
 //!

@@ -16,6 +16,7 @@ struct Params {
     grid_mask: u32,         // cell hash table size - 1 (a power of two minus one)
     _pad0: u32,
     cell_size: f64,         // 2 r_max + skin (m), the CPU's `sphere_pairs` cell
+    local_damping: f64,     // Cundall's alpha (0: off)
 }
 
 struct Body {
@@ -382,6 +383,13 @@ fn gather_kick(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
     }
     var b = bodies[i];
+    let alpha = params.local_damping;
+    if (alpha > 0.0 && b.v.w != 0.0) {
+        // `local_damping` of `cpu/step.rs`: each component of F + m g (and of the torque)
+        // reduced by alpha times its magnitude against the velocity's sign.
+        fs = fs - alpha * abs(fs + b.x.w * params.gravity.xyz) * sign(b.v.xyz);
+        ts = ts - alpha * abs(ts) * sign(b.w.xyz);
+    }
     b.f = vec4<f64>(fs, 0.0);
     b.t = vec4<f64>(ts, 0.0);
     let inertia = b.inertia.xyz;
