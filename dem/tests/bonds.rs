@@ -52,7 +52,7 @@ fn total_momentum(w: &World) -> (DVec3, DVec3) {
 #[test]
 fn bonded_rock_flies_rigidly() {
     let mesh = kuhn::kuhn_box([2, 2, 2], 0.01, [0.0; 3]);
-    let mut w = World::new(config(1e-7), vec![], vec![]).unwrap();
+    let mut w = World::new(config(8e-8), vec![], vec![]).unwrap();
     let range = w
         .add_bonded_rock(
             &mesh,

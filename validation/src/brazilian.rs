@@ -43,18 +43,23 @@
 //! largest fragments each hold at least `split_fraction` of its mass. A dip that leaves the
 //! disc whole (a transient) does not stop it; `max_approach_m` always does.
 //!
-//! **Time step.** `time_step_fraction` × the world's stable estimate (contact and bond
-//! stiffness), unless `time_step_s` is given.
+//! **Time step.** `time_step_fraction` (0.8) × the world's stable estimate (contact and
+//! bond stiffness, and the damped limit of the bond springs' viscous damping), unless
+//! `time_step_s` is given. The damped limit governs this disc: Table 1's β = 1e-5 s
+//! overdamps its elements' highest modes (ξ = β ω / 2 ≈ 9), where an explicit step is
+//! stable only below (2/ω)(√(1 + ξ²) − ξ) ≈ 0.11/ω, not the 0.17/ω of the undamped rule.
+//! Before the estimate held it, the default step (6.87e-8 s, now 4.07e-8 s) was past
+//! that limit: 801 springs reached onset by 0.4 mm of platen approach, a tenth of the
+//! way to the peak, and the strength drifted with the platen speed (10556, 9931 and
+//! 9596 N at 1, ½ and ¼ m/s).
 //!
 //! **Local damping** (`local_damping`, α; default 0, off): Cundall's non-viscous damping
 //! of the bodies ([`krossa_dem::DemConfig::local_damping`]), the usual tool of
-//! quasi-static DEM tests. It takes kinetic energy out at a rate independent of the
-//! speed, where the bond's viscous damping β adds a stress that grows with it. It is
-//! not the default because, measured, it does not make the test both rate-insensitive
-//! and splitting: at the paper's β = 1e-5 s it destabilises the overdamped element
-//! modes (α adds to a net force that is mostly viscous there); with β = 5e-6 s and
-//! α = 0.3 the peak agrees to 1.6 % at 1, ½ and ¼ m/s, but the disc is crushed at the
-//! platens rather than split at 1 and ¼ m/s (the README's speed study).
+//! quasi-static DEM tests: it takes kinetic energy out at a rate independent of the
+//! speed. It is not the default: at Table 1's β it adds α of a net force that is
+//! mostly viscous in the overdamped element modes (the stable estimate scales their k
+//! and c by 1 + α), and what made the strength drift with the speed was the time step
+//! (above), not the lack of such damping.
 //!
 //! **Invariant:** the same configuration gives the same curve whatever the thread count
 //! (the engine and the bond kernel are deterministic).
@@ -148,7 +153,8 @@ impl Default for BrazilianConfig {
     }
 }
 
-/// Default platen speed, m/s (chosen by the speed study: see the crate docs).
+/// Default platen speed, m/s: the speed study gives the same peak at 1 and ½ m/s
+/// (11053 and 11052 N on the default disc) but 5.7 % more at ¼ m/s (the README).
 pub const DEFAULT_PLATEN_SPEED_M_S: f64 = 1.0;
 /// Default platen speed ramp, s.
 pub const DEFAULT_PLATEN_RAMP_S: f64 = 2.0e-4;
