@@ -68,7 +68,7 @@ use std::time::Instant;
 
 use glam::DVec3;
 use krossa_contact::{Material, WallMesh};
-use krossa_dem::{Backend, CpuBackend, DemConfig, Wall, WallMotion, World};
+use krossa_dem::{BackendKind, DemConfig, Wall, WallMotion, World};
 use krossa_fracture::{BondMaterial, FragmentTracker, OnsetMode, SpringPhase};
 use krossa_geometry::tet_incentre;
 use serde::{Deserialize, Serialize};
@@ -122,8 +122,12 @@ pub struct BrazilianConfig {
     pub max_approach_m: f64,
     /// Non-viscous local damping α of the bodies ([`krossa_dem::DemConfig::local_damping`]).
     pub local_damping: f64,
-    /// Worker threads of the engine.
+    /// Worker threads of the engine (the CPU backend's pool).
     pub threads: usize,
+    /// The backend that steps the disc, `"cpu"` (default) or `"gpu"`. The GPU backend does
+    /// not step walls yet, so it refuses the platens before the run starts, naming them.
+    #[serde(skip_serializing_if = "BackendKind::is_cpu")]
+    pub backend: BackendKind,
 }
 
 impl Default for BrazilianConfig {
@@ -149,6 +153,7 @@ impl Default for BrazilianConfig {
             max_approach_m: 8e-3,
             local_damping: 0.0,
             threads: 2,
+            backend: BackendKind::Cpu,
         }
     }
 }
@@ -640,7 +645,8 @@ pub fn run_brazilian(
     let elements = world.bodies().len();
     let masses = world.bodies().mass_kg.clone();
     let radius = 0.5 * cfg.diameter_m;
-    let mut cpu = CpuBackend::new(cfg.threads)?;
+    cfg.backend.check(&world)?;
+    let mut cpu = cfg.backend.create(cfg.threads)?;
     let mut curve = Vec::new();
     let (mut peak, mut peak_disp, mut ratio) = (0.0f64, 0.0, f64::NAN);
     let mut census_at_peak = census(&world, radius, 0.0, 0.0);

@@ -72,16 +72,23 @@ pub struct BrazilianArgs {
     /// Write the VTU frames as ASCII text instead of zlib-compressed binary.
     #[arg(long)]
     pub ascii_vtu: bool,
+    /// The backend that steps the disc, `cpu` or `gpu` (overrides the configuration's
+    /// `backend`; the GPU backend refuses the platens, walls, which it does not step yet).
+    #[arg(long)]
+    pub backend: Option<krossa_dem::BackendKind>,
 }
 
 fn read_config(args: &BrazilianArgs) -> Result<BrazilianConfig> {
-    let cfg = match &args.config {
+    let mut cfg: BrazilianConfig = match &args.config {
         Some(path) => {
             let text = crate::pipeline::read_text(path)?;
             toml::from_str(&text).with_context(|| format!("{}", path.display()))?
         }
         None => BrazilianConfig::default(),
     };
+    if let Some(kind) = args.backend {
+        cfg.backend = kind;
+    }
     match &args.config {
         Some(path) => cfg
             .validate()
