@@ -129,7 +129,8 @@ fn bad_input_names_the_key() {
 /// (rings 4, layers 2, platens at 1 m/s), σ_t is non-decreasing in σ̄ over 2–30 MPa
 /// (6 values; each within 1e-9 relative of the one before or above it — the runs are
 /// deterministic, so no noise allowance is needed). Measured (release, 2026-12-16):
-/// 4.42, 4.96, 5.08, 7.25, 7.25, 7.25 MPa. Above √(2 G_Ic K) = 10.2 MPa every spring
+/// 4.30, 4.96, 5.08, 7.27, 7.27, 7.27 MPa (the
+/// sweep example at the damped-limit step). Above √(2 G_Ic K) = 10.2 MPa every spring
 /// reaches onset by the energy cap (no tension onsets), so σ_t saturates instead of
 /// collapsing as it did with snap-back (0.87 MPa at σ̄ = 11.9 MPa).
 #[test]
@@ -159,7 +160,7 @@ fn strength_is_monotone_in_the_bond_strength() {
     }
 }
 
-/// The calibration reaches a target above the σ̄-alone plateau (7.25 MPa on this disc):
+/// The calibration reaches a target above the σ̄-alone plateau (7.27 MPa on this disc):
 /// on the coarse 576-element disc, `Similar` scaling (C × s, G_Ic and G_IIc × s²) brings
 /// σ_t to 10 MPa within 2 % in at most 4 runs, from Table 1's σ̄ = 6 MPa (σ_t 5.06 MPa
 /// there). Measured (dev profile, 2026-12-16): passes in 55 s on the loaded machine.

@@ -33,7 +33,7 @@ pub enum ScalingArg {
     /// C × s and G_Ic, G_IIc × s² with s = σ̄/σ̄₀: the material's brittleness is kept, so
     /// any target is reachable (σ_t nearly proportional to σ̄).
     Similar,
-    /// σ̄ alone: σ_t saturates where the energy cap governs (7.25 MPa on the coarse disc).
+    /// σ̄ alone: σ_t saturates where the energy cap governs (7.27 MPa on the coarse disc).
     NormalStrength,
 }
 
