@@ -3,20 +3,12 @@
 //! packers write. (Its values against the Rust laws on a device: `dem/tests/gpu.rs`,
 //! `contact_law_matches_on_the_device`.)
 
+mod wgsl_check;
+
 use krossa_contact::{ContactLaw, ContactParams, LAW_WGSL, Material, law_wgsl_f64};
 
 fn check(src: &str, caps: naga::valid::Capabilities, word: usize) {
-    let module = naga::front::wgsl::parse_str(src).expect("contact law parses");
-    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), caps)
-        .validate(&module)
-        .expect("contact law validates");
-    let mut layouter = naga::proc::Layouter::default();
-    layouter.update(module.to_ctx()).unwrap();
-    let (handle, _) = module
-        .types
-        .iter()
-        .find(|(_, t)| t.name.as_deref() == Some("ContactLaw"))
-        .expect("struct ContactLaw");
+    let shader = wgsl_check::validated(src, caps, "contact law");
     let law = ContactLaw::new(
         Material::default(),
         Material::default(),
@@ -24,7 +16,7 @@ fn check(src: &str, caps: naga::valid::Capabilities, word: usize) {
     )
     .unwrap();
     assert_eq!(
-        layouter[handle].size as usize,
+        shader.struct_size("ContactLaw"),
         word * law.to_wgsl_f64().len()
     );
     for f in [
@@ -35,13 +27,7 @@ fn check(src: &str, caps: naga::valid::Capabilities, word: usize) {
         "contact_force_scaled",
         "velocity_at",
     ] {
-        assert!(
-            module
-                .functions
-                .iter()
-                .any(|(_, func)| func.name.as_deref() == Some(f)),
-            "{f}"
-        );
+        assert!(shader.has_function(f), "{f}");
     }
 }
 

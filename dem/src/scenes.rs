@@ -131,7 +131,26 @@ pub fn hull_bed(n: usize, size_m: f64, seed: u64) -> Result<World, DemError> {
     stable(bench_config(1e-7), &walls, &bodies)
 }
 
-/// A bed of `n³` bonded rocks of two tetrahedra each (the pair of `dem/tests/gpu.rs`: 2 cm
+/// Two 2 cm tetrahedra bonded on their equilateral face (normal (1, 1, 1)/√3), offset by
+/// `o` (m): the bonded rock of [`bonded_pairs_bed`] and of the GPU parity tests.
+pub fn bonded_pair(o: [f64; 3]) -> krossa_geometry::TetMesh {
+    let nodes = [
+        [0.0, 0.0, 0.0],
+        [0.02, 0.0, 0.0],
+        [0.0, 0.02, 0.0],
+        [0.0, 0.0, 0.02],
+        [0.02, 0.02, 0.02],
+    ];
+    krossa_geometry::TetMesh {
+        nodes: nodes
+            .iter()
+            .map(|p| [p[0] + o[0], p[1] + o[1], p[2] + o[2]])
+            .collect(),
+        tets: vec![[0, 1, 2, 3], [4, 1, 3, 2]],
+    }
+}
+
+/// A bed of `n³` bonded rocks of two tetrahedra each ([`bonded_pair`]: 2 cm
 /// tetrahedra bonded on their equilateral face, r = 0.5 mm, the paper's Table 1 bond
 /// law), 5 cm apart on a lattice so no two rocks are candidates, each rock's elements
 /// moving apart along the face normal at ±0.5 m/s (the bonds vibrate elastically), under
@@ -143,13 +162,6 @@ pub fn hull_bed(n: usize, size_m: f64, seed: u64) -> Result<World, DemError> {
 /// Construction errors (none for sane sizes).
 pub fn bonded_pairs_bed(n: usize) -> Result<World, DemError> {
     let spacing = 0.05;
-    let pair = [
-        [0.0, 0.0, 0.0],
-        [0.02, 0.0, 0.0],
-        [0.0, 0.02, 0.0],
-        [0.0, 0.0, 0.02],
-        [0.02, 0.02, 0.02],
-    ];
     let mut mesh = krossa_geometry::TetMesh {
         nodes: Vec::with_capacity(5 * n * n * n),
         tets: Vec::with_capacity(2 * n * n * n),
@@ -158,11 +170,10 @@ pub fn bonded_pairs_bed(n: usize) -> Result<World, DemError> {
         for j in 0..n {
             for k in 0..n {
                 let base = mesh.nodes.len() as u32;
-                let o = [i, j, k].map(|c| c as f64 * spacing);
-                mesh.nodes
-                    .extend(pair.iter().map(|p| [p[0] + o[0], p[1] + o[1], p[2] + o[2]]));
-                mesh.tets.push([base, base + 1, base + 2, base + 3]);
-                mesh.tets.push([base + 4, base + 1, base + 3, base + 2]);
+                let pair = bonded_pair([i, j, k].map(|c| c as f64 * spacing));
+                mesh.nodes.extend(pair.nodes);
+                mesh.tets
+                    .extend(pair.tets.iter().map(|t| t.map(|v| v + base)));
             }
         }
     }

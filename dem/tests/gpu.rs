@@ -7,9 +7,9 @@
 #![cfg(feature = "gpu")]
 
 use glam::DVec3;
+use krossa_dem::scenes::bonded_pair;
 use krossa_dem::{Backend, BodyInit, CpuBackend, DemConfig, DemError, GpuBackend, World};
 use krossa_fracture::{BondMaterial, SpringLaw};
-use krossa_geometry::TetMesh;
 
 const R_D: f64 = 0.5e-3;
 const RHO: f64 = 2700.0;
@@ -50,24 +50,6 @@ fn config(dt: f64, gravity: DVec3) -> DemConfig {
     }
 }
 
-/// Two tetrahedra bonded on their equilateral face (normal (1,1,1)/√3), offset by `o`.
-fn two_tets(o: [f64; 3]) -> TetMesh {
-    let nodes = [
-        [0.0, 0.0, 0.0],
-        [0.02, 0.0, 0.0],
-        [0.0, 0.02, 0.0],
-        [0.0, 0.0, 0.02],
-        [0.02, 0.02, 0.02],
-    ];
-    TetMesh {
-        nodes: nodes
-            .iter()
-            .map(|p| [p[0] + o[0], p[1] + o[1], p[2] + o[2]])
-            .collect(),
-        tets: vec![[0, 1, 2, 3], [4, 1, 3, 2]],
-    }
-}
-
 /// Three two-tet rocks 0.2 m apart (no candidate pairs), under gravity: rock 0 pulled
 /// apart along its face normal at ±3 m/s (past onset into softening, short of the
 /// break: the kinetic energy of the relative motion, 43 mJ, is between the onset energy
@@ -77,12 +59,19 @@ fn bonded_rocks() -> World {
     let mut w = World::new(config(2e-8, DVec3::new(0.0, 0.0, -9.81)), vec![], vec![]).unwrap();
     let n = DVec3::ONE.normalize();
     let l = law(1e-6);
-    w.add_bonded_rock(&two_tets([0.0; 3]), R_D, RHO, &l, DVec3::ZERO, DVec3::ZERO)
-        .unwrap();
+    w.add_bonded_rock(
+        &bonded_pair([0.0; 3]),
+        R_D,
+        RHO,
+        &l,
+        DVec3::ZERO,
+        DVec3::ZERO,
+    )
+    .unwrap();
     w.set_velocity(0, -3.0 * n, DVec3::ZERO);
     w.set_velocity(1, 3.0 * n, DVec3::ZERO);
     w.add_bonded_rock(
-        &two_tets([0.2, 0.0, 0.0]),
+        &bonded_pair([0.2, 0.0, 0.0]),
         R_D,
         RHO,
         &l,
@@ -91,7 +80,7 @@ fn bonded_rocks() -> World {
     )
     .unwrap();
     w.add_bonded_rock(
-        &two_tets([0.0, 0.2, 0.0]),
+        &bonded_pair([0.0, 0.2, 0.0]),
         R_D,
         RHO,
         &l,
@@ -134,6 +123,17 @@ fn body_differences(a: &World, b: &World) -> [f64; 5] {
         d[3] = d[3].max((ba.rotation[i] - bb.rotation[i]).length());
         d[4] = d[4].max((ba.force[i] - bb.force[i]).length() / f_max);
     }
+    d
+}
+
+/// [`body_differences`] within the parity tolerances: positions 1e-12 m, velocities
+/// 1e-9 m/s, angular momentum 1e-9 and forces 1e-7 of the largest; returns them.
+fn assert_bodies_match(cpu: &World, gpu: &World) -> [f64; 5] {
+    let d = body_differences(cpu, gpu);
+    assert!(
+        d[0] < 1e-12 && d[1] < 1e-9 && d[2] < 1e-9 && d[4] < 1e-7,
+        "{d:?}"
+    );
     d
 }
 
@@ -206,7 +206,7 @@ fn a_break_is_stepped_then_the_rebuild_refused() {
     let Some(mut gpu) = gpu() else { return };
     let mut w = World::new(config(2e-8, DVec3::ZERO), vec![], vec![]).unwrap();
     w.add_bonded_rock(
-        &two_tets([0.0; 3]),
+        &bonded_pair([0.0; 3]),
         R_D,
         RHO,
         &law(0.0),
@@ -553,7 +553,7 @@ fn converging_rocks(approach: f64) -> World {
                 let v = to_centre.normalize_or_zero() * approach
                     + DVec3::new(1.5, -1.0, 0.5) * (1 + i + j + k) as f64;
                 w.add_bonded_rock(
-                    &two_tets(o),
+                    &bonded_pair(o),
                     R_D,
                     RHO,
                     &l,
@@ -596,11 +596,7 @@ fn rebuilds_without_candidates_match_the_cpu() {
     for (a, b) in sc.verlet_reference.iter().zip(&sg.verlet_reference) {
         assert!((*a - *b).length() < 1e-12, "{a} vs {b}");
     }
-    let d = body_differences(&on_cpu, &on_gpu);
-    assert!(
-        d[0] < 1e-12 && d[1] < 1e-9 && d[2] < 1e-9 && d[4] < 1e-7,
-        "{d:?}"
-    );
+    assert_bodies_match(&on_cpu, &on_gpu);
 }
 
 /// The device broad phase against the CPU's: 27 rocks converging at 20 m/s; the first
@@ -705,13 +701,20 @@ fn leaving_the_domain_matches_the_cpu() {
     let l = law(1e-6);
     let n = DVec3::ONE.normalize();
     on_cpu
-        .add_bonded_rock(&two_tets([0.0; 3]), R_D, RHO, &l, DVec3::ZERO, DVec3::ZERO)
+        .add_bonded_rock(
+            &bonded_pair([0.0; 3]),
+            R_D,
+            RHO,
+            &l,
+            DVec3::ZERO,
+            DVec3::ZERO,
+        )
         .unwrap();
     on_cpu.set_velocity(0, -3.0 * n, DVec3::ZERO);
     on_cpu.set_velocity(1, 3.0 * n, DVec3::ZERO);
     on_cpu
         .add_bonded_rock(
-            &two_tets([0.2, 0.0, 0.0]),
+            &bonded_pair([0.2, 0.0, 0.0]),
             R_D,
             RHO,
             &l,
@@ -727,11 +730,7 @@ fn leaving_the_domain_matches_the_cpu() {
     assert!(sc.events.left_domain >= 1, "the test leaves the domain");
     assert_eq!(sc.events, sg.events);
     assert_eq!(on_cpu.bodies().active, on_gpu.bodies().active);
-    let d = body_differences(&on_cpu, &on_gpu);
-    assert!(
-        d[0] < 1e-12 && d[1] < 1e-9 && d[2] < 1e-9 && d[4] < 1e-7,
-        "{d:?}"
-    );
+    assert_bodies_match(&on_cpu, &on_gpu);
 }
 
 /// Cundall's local damping (`DemConfig::local_damping`, α = 0.3) on the device: the three
@@ -747,7 +746,14 @@ fn local_damping_matches_the_cpu() {
     let l = law(1e-6);
     let n = DVec3::ONE.normalize();
     on_cpu
-        .add_bonded_rock(&two_tets([0.0; 3]), R_D, RHO, &l, DVec3::ZERO, DVec3::ZERO)
+        .add_bonded_rock(
+            &bonded_pair([0.0; 3]),
+            R_D,
+            RHO,
+            &l,
+            DVec3::ZERO,
+            DVec3::ZERO,
+        )
         .unwrap();
     on_cpu.set_velocity(0, -3.0 * n, DVec3::ZERO);
     on_cpu.set_velocity(1, 3.0 * n, DVec3::new(0.0, 0.0, 30.0));
@@ -755,12 +761,8 @@ fn local_damping_matches_the_cpu() {
     let mut cpu = CpuBackend::new(1).unwrap();
     cpu.advance(&mut on_cpu, 2000).unwrap();
     gpu.advance(&mut on_gpu, 2000).unwrap();
-    let d = body_differences(&on_cpu, &on_gpu);
+    let d = assert_bodies_match(&on_cpu, &on_gpu);
     eprintln!("local damping: {d:?}");
-    assert!(
-        d[0] < 1e-12 && d[1] < 1e-9 && d[2] < 1e-9 && d[4] < 1e-7,
-        "{d:?}"
-    );
     let (sc, sg) = (on_cpu.state(), on_gpu.state());
     assert_eq!(
         sc.bonds.as_ref().unwrap().totals(),

@@ -415,7 +415,7 @@ impl BondSet {
         let k = self.law.max_stiffness_pa_m();
         let mut out = vec![0.0; self.element_faces.len()];
         for (f, (face, springs)) in self.faces.iter().zip(&self.springs).enumerate() {
-            if self.retired.get(f).copied().unwrap_or(false) {
+            if self.is_face_retired(f) {
                 continue;
             }
             let intact = springs

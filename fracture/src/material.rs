@@ -189,20 +189,7 @@ impl SpringLaw {
     /// The record as the WGSL `SpringLaw` struct of `law.wgsl` (12 × f32, 48 bytes, field
     /// order as here, one padding zero at the end).
     pub fn to_wgsl_f32(&self) -> [f32; 12] {
-        [
-            self.k_n_pa_m as f32,
-            self.k_s_pa_m as f32,
-            self.normal_strength_pa as f32,
-            self.cohesion_pa as f32,
-            self.internal_friction as f32,
-            self.g_ic_j_m2 as f32,
-            self.g_iic_j_m2 as f32,
-            self.bk_eta as f32,
-            self.damping_beta_s as f32,
-            self.d_break as f32,
-            self.min_softening_ratio as f32,
-            0.0,
-        ]
+        self.to_wgsl_f64().map(|x| x as f32)
     }
 
     /// The law as the `SpringLaw` struct of [`crate::law_wgsl_f64`] (12 f64: the same

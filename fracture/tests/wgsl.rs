@@ -1,31 +1,18 @@
 //! The WGSL twin of the bond law parses and validates (naga, no GPU needed), its structs
 //! have the byte layout the Rust packers write, and its entry points are the Rust names.
 
+#[path = "../../contact/tests/wgsl_check/mod.rs"]
+mod wgsl_check;
+
 use krossa_fracture::{BondMaterial, LAW_WGSL, OnsetMode, SpringPhase, SpringState};
 
 #[test]
 fn law_wgsl_validates_and_matches_layouts() {
-    let module = naga::front::wgsl::parse_str(LAW_WGSL).expect("law.wgsl parses");
-    naga::valid::Validator::new(
-        naga::valid::ValidationFlags::all(),
-        naga::valid::Capabilities::default(),
-    )
-    .validate(&module)
-    .expect("law.wgsl validates");
-    let mut layouter = naga::proc::Layouter::default();
-    layouter.update(module.to_ctx()).unwrap();
-    let size_of = |name: &str| {
-        let (handle, _) = module
-            .types
-            .iter()
-            .find(|(_, t)| t.name.as_deref() == Some(name))
-            .unwrap_or_else(|| panic!("struct {name}"));
-        layouter[handle].size
-    };
+    let shader = wgsl_check::validated(LAW_WGSL, naga::valid::Capabilities::default(), "law.wgsl");
     let law = BondMaterial::paper_table1().spring_law(0.5e-3).unwrap();
-    assert_eq!(size_of("SpringLaw") as usize, 4 * law.to_wgsl_f32().len());
+    assert_eq!(shader.struct_size("SpringLaw"), 4 * law.to_wgsl_f32().len());
     assert_eq!(
-        size_of("SpringState") as usize,
+        shader.struct_size("SpringState"),
         4 * SpringState::default().to_wgsl_words().len()
     );
     for f in [
@@ -35,13 +22,7 @@ fn law_wgsl_validates_and_matches_layouts() {
         "onset_reached",
         "energy_cap_reached",
     ] {
-        assert!(
-            module
-                .functions
-                .iter()
-                .any(|(_, func)| func.name.as_deref() == Some(f)),
-            "{f}"
-        );
+        assert!(shader.has_function(f), "{f}");
     }
     let s = SpringState {
         phase: SpringPhase::Softening,
@@ -65,26 +46,10 @@ fn law_wgsl_validates_and_matches_layouts() {
 #[test]
 fn law_wgsl_f64_validates_and_matches_layouts() {
     let src = krossa_fracture::law_wgsl_f64();
-    let module = naga::front::wgsl::parse_str(&src).expect("f64 law parses");
-    naga::valid::Validator::new(
-        naga::valid::ValidationFlags::all(),
-        naga::valid::Capabilities::FLOAT64,
-    )
-    .validate(&module)
-    .expect("f64 law validates");
-    let mut layouter = naga::proc::Layouter::default();
-    layouter.update(module.to_ctx()).unwrap();
-    let size_of = |name: &str| {
-        let (handle, _) = module
-            .types
-            .iter()
-            .find(|(_, t)| t.name.as_deref() == Some(name))
-            .unwrap_or_else(|| panic!("struct {name}"));
-        layouter[handle].size
-    };
+    let shader = wgsl_check::validated(&src, naga::valid::Capabilities::FLOAT64, "f64 law");
     let law = BondMaterial::paper_table1().spring_law(0.5e-3).unwrap();
-    assert_eq!(size_of("SpringLaw") as usize, 8 * law.to_wgsl_f64().len());
-    assert_eq!(size_of("SpringState"), 64);
+    assert_eq!(shader.struct_size("SpringLaw"), 8 * law.to_wgsl_f64().len());
+    assert_eq!(shader.struct_size("SpringState"), 64);
     let f32_lines: Vec<&str> = src.lines().filter(|l| l.contains("f32")).collect();
     assert_eq!(f32_lines, ["    return f64(pow(f32(x), f32(y)));"]);
 }

@@ -757,8 +757,13 @@ impl Backend for GpuBackend {
 }
 
 #[cfg(test)]
+#[path = "../../../contact/tests/wgsl_check/mod.rs"]
+mod wgsl_check;
+
+#[cfg(test)]
 mod tests {
     use super::layout;
+    use super::wgsl_check::validated;
 
     /// CPU-only: the step shader (the f64 bond law + the step kernels) parses and
     /// validates with naga, has the four entry points the backend dispatches, and every
@@ -766,29 +771,14 @@ mod tests {
     #[test]
     fn shader_validates_and_matches_layouts() {
         let src = super::step_shader_source();
-        let module = naga::front::wgsl::parse_str(&src).expect("step shader parses");
-        naga::valid::Validator::new(
-            naga::valid::ValidationFlags::all(),
-            naga::valid::Capabilities::FLOAT64,
-        )
-        .validate(&module)
-        .expect("step shader validates");
-        let mut layouter = naga::proc::Layouter::default();
-        layouter.update(module.to_ctx()).unwrap();
-        let size_of = |name: &str| {
-            let (handle, _) = module
-                .types
-                .iter()
-                .find(|(_, t)| t.name.as_deref() == Some(name))
-                .unwrap_or_else(|| panic!("struct {name}"));
-            layouter[handle].size as usize
-        };
-        assert_eq!(size_of("Params"), layout::PARAMS_BYTES);
-        assert_eq!(size_of("Body"), layout::BODY_BYTES);
-        assert_eq!(size_of("Face"), layout::FACE_BYTES);
-        assert_eq!(size_of("SpringState"), layout::SPRING_BYTES);
-        assert_eq!(size_of("FaceOut"), layout::FACE_OUT_BYTES);
-        let entries: Vec<&str> = module
+        let shader = validated(&src, naga::valid::Capabilities::FLOAT64, "step shader");
+        assert_eq!(shader.struct_size("Params"), layout::PARAMS_BYTES);
+        assert_eq!(shader.struct_size("Body"), layout::BODY_BYTES);
+        assert_eq!(shader.struct_size("Face"), layout::FACE_BYTES);
+        assert_eq!(shader.struct_size("SpringState"), layout::SPRING_BYTES);
+        assert_eq!(shader.struct_size("FaceOut"), layout::FACE_OUT_BYTES);
+        let entries: Vec<&str> = shader
+            .module
             .entry_points
             .iter()
             .map(|e| e.name.as_str())

@@ -431,6 +431,11 @@ fn bucket(c: vec3<i32>) -> u32 {
     return h & params.grid_mask;
 }
 
+// Whether body i is in the grid: an index of the world, active, at a finite position.
+fn in_grid(i: u32) -> bool {
+    return i < params.n_bodies && bodies[i].v.w != 0.0 && finite3(bodies[i].x.xyz);
+}
+
 @compute @workgroup_size(64)
 fn grid_clear(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (gid.x <= params.grid_mask) {
@@ -444,13 +449,10 @@ fn grid_clear(@builtin(global_invocation_id) gid: vec3<u32>) {
 @compute @workgroup_size(64)
 fn grid_insert(@builtin(global_invocation_id) gid: vec3<u32>) {
     let i = gid.x;
-    if (i >= params.n_bodies) {
+    if (!in_grid(i)) {
         return;
     }
     let b = bodies[i];
-    if (b.v.w == 0.0 || !finite3(b.x.xyz)) {
-        return;
-    }
     let old = atomicExchange(&grid[bucket(cell_of(b.x.xyz))], i);
     atomicStore(&grid[params.grid_mask + 1u + i], old);
 }
@@ -475,13 +477,10 @@ fn bonded(i: u32, j: u32) -> bool {
 @compute @workgroup_size(64)
 fn grid_count(@builtin(global_invocation_id) gid: vec3<u32>) {
     let i = gid.x;
-    if (i >= params.n_bodies) {
+    if (!in_grid(i)) {
         return;
     }
     let b = bodies[i];
-    if (b.v.w == 0.0 || !finite3(b.x.xyz)) {
-        return;
-    }
     let ci = cell_of(b.x.xyz);
     let skin = 2.0 * params.half_skin;
     var found = 0u;
