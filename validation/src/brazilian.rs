@@ -11,12 +11,29 @@
 //!
 //! **Measured.** Every `sample_every_steps` steps: the platen approach (twice a platen's
 //! displacement, less twice the gap) and the load F = mean of the two platens' y forces
-//! averaged over the interval. Peak force F; tensile strength `σ_t = 2F / (π D t)` (the
-//! elastic solution for a line load across a disc); at the peak sample, the ratio of
-//! kinetic energy to the elastic energy in the bonds (quasi-static when ≪ 1).
+//! averaged over the interval. Peak force F (of the load reading, below); tensile
+//! strength `σ_t = 2F / (π D t)` (the elastic solution for a line load across a disc); at
+//! the peak sample, the ratio of kinetic energy to the elastic energy in the bonds
+//! (quasi-static when ≪ 1).
 //!
-//! **Peak = failure.** The peak is the largest force up to the disc's failure: the first
-//! sample where, with bonds broken, the force falls below `failure_drop_fraction` (90 %)
+//! **Load reading.** The peak, the failure and the stop rule read the load as a load cell
+//! does: the sampled force averaged over the last `load_window_m` of platen approach
+//! (default 50 µm, 1.5 % of the default disc's approach at its peak; at 1 m/s, 25 µs).
+//! The raw sample force stays in the curve. Why: the disc fails with a burst of
+//! energy-capped breaks at the platens, and the elements they free strike the steel
+//! (76 GPa Hertz contacts against 0.26 GPa bonds) in force spikes of a few µs. The
+//! slower the platens, the shorter a sample and the more of a spike it catches, so the
+//! largest sample measured the spike, not the disc: on the default disc the raw peaks
+//! were 11053, 11054 and 11912 N at 1, ½ and ¼ m/s (12824 N at ¼ m/s with the ramp
+//! left at 0.2 ms) while the curves agree within 1.3 % until the failure. The same
+//! curves read through the window: 10935, 10948, 10929 and 10942 N (0.2 %). A 25 µm
+//! window still lets the spike through (11008 to 11573 N, 5 %), 100 µm agrees within
+//! 0.7 % but lowers the reading on the rising branch; 2 m/s stays higher (11386 N at
+//! 50 µm, a rate effect: its failure is dynamic). The window's cost is a lag: its mean
+//! peaks half a window after the force, at the same value where the curve is smooth.
+//!
+//! **Peak = failure.** The peak is the largest reading up to the disc's failure: the first
+//! sample where, with bonds broken, the reading falls below `failure_drop_fraction` (90 %)
 //! of the peak so far. From then on the peak is frozen: fragments pinched between the
 //! platens later give short force spikes (stiff rock-on-steel Hertz contacts) that can
 //! exceed it and are not the disc's strength (`max_force_n` reports the largest). Why
@@ -108,6 +125,11 @@ pub struct BrazilianConfig {
     pub time_step_s: Option<f64>,
     /// Steps per curve sample.
     pub sample_every_steps: usize,
+    /// The load is read as a load cell reads it: the force averaged over the last
+    /// `load_window_m` of platen approach, m. The peak, the failure and the stop rule use
+    /// this reading; the raw per-sample force is kept in the curve (module docs: *Load
+    /// reading*).
+    pub load_window_m: f64,
     /// The disc has failed when, with bonds broken, the force falls below this fraction of
     /// the peak so far: the peak is then frozen (the strength), whatever the force does
     /// later.
@@ -147,6 +169,7 @@ impl Default for BrazilianConfig {
             time_step_fraction: 0.8,
             time_step_s: None,
             sample_every_steps: 20,
+            load_window_m: DEFAULT_LOAD_WINDOW_M,
             failure_drop_fraction: 0.9,
             stop_fraction: 0.3,
             split_fraction: 0.3,
@@ -158,9 +181,11 @@ impl Default for BrazilianConfig {
     }
 }
 
-/// Default platen speed, m/s: the speed study gives the same peak at 1 and ½ m/s
-/// (11053 and 11052 N on the default disc) but 5.7 % more at ¼ m/s (the README).
+/// Default platen speed, m/s: the speed study gives 10934, 10946 and 10944 N at 1, ½ and
+/// ¼ m/s on the default disc (0.09 %; the README); at 2 m/s the peak is 4 % higher.
 pub const DEFAULT_PLATEN_SPEED_M_S: f64 = 1.0;
+/// Default load-cell window, m of platen approach (module docs: *Load reading*).
+pub const DEFAULT_LOAD_WINDOW_M: f64 = 50e-6;
 /// Default platen speed ramp, s.
 pub const DEFAULT_PLATEN_RAMP_S: f64 = 2.0e-4;
 
@@ -191,6 +216,7 @@ impl BrazilianConfig {
             ("rock_young_modulus_pa", self.rock_young_modulus_pa),
             ("platen_speed_m_s", self.platen_speed_m_s),
             ("max_approach_m", self.max_approach_m),
+            ("load_window_m", self.load_window_m),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(invalid(key, v, "a finite value > 0"));
@@ -471,11 +497,15 @@ fn hull_2d(mut p: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
 /// Outcome of one Brazilian test.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct BrazilianResult {
-    /// `(platen approach m, force N)` samples.
+    /// `(platen approach m, force N)` samples: the raw force, averaged over each
+    /// sample's steps.
     pub curve: Vec<(f64, f64)>,
-    /// Peak force F, N.
+    /// The load-cell reading at each sample of `curve`, N: the force averaged over the
+    /// last `load_window_m` of approach (module docs: *Load reading*).
+    pub load_reading_n: Vec<f64>,
+    /// Peak force F, N: the largest load-cell reading up to the failure.
     pub peak_force_n: f64,
-    /// Platen approach at the peak, m.
+    /// Platen approach at the peak reading (the end of its window), m.
     pub peak_displacement_m: f64,
     /// σ_t = 2F / (π D t), Pa.
     pub tensile_strength_pa: f64,
@@ -501,6 +531,9 @@ pub struct BrazilianResult {
     pub largest_fragment_mass_fractions: Vec<f64>,
     /// Whether the run ended with the disc split (two fragments of ≥ `split_fraction`).
     pub split: bool,
+    /// The largest raw sample force up to the failure, N (above `peak_force_n` where the
+    /// failure starts with a short contact spike the load cell averages out).
+    pub peak_sample_force_n: f64,
     /// Kinetic energy / bond elastic energy at the peak sample.
     pub kinetic_to_elastic_at_peak: f64,
     /// The failure census at the peak.
@@ -629,6 +662,52 @@ fn fragment_ranks(world: &World, masses: &[f64]) -> Result<(Vec<f64>, Vec<usize>
     Ok((fragments.iter().map(|f| f.mass_kg / total).collect(), rank))
 }
 
+/// The load-cell reading: the mean of the sampled force over the last `window` of
+/// platen approach (trapezoid rule between samples, the window's start interpolated),
+/// or over the whole curve while it is shorter than the window.
+#[derive(Debug, Clone)]
+struct LoadCell {
+    window: f64,
+    x: Vec<f64>,
+    f: Vec<f64>,
+    /// ∫ f dx from the first sample to each sample.
+    integral: Vec<f64>,
+}
+
+impl LoadCell {
+    fn new(window: f64) -> Self {
+        Self {
+            window,
+            x: Vec::new(),
+            f: Vec::new(),
+            integral: Vec::new(),
+        }
+    }
+
+    /// Adds a sample (approach `x` never decreasing) and returns the reading there.
+    fn push(&mut self, x: f64, f: f64) -> f64 {
+        let total = match (self.x.last(), self.f.last(), self.integral.last()) {
+            (Some(&x0), Some(&f0), Some(&i0)) => i0 + 0.5 * (f + f0) * (x - x0),
+            _ => 0.0,
+        };
+        self.x.push(x);
+        self.f.push(f);
+        self.integral.push(total);
+        let start = x - self.window;
+        if start <= self.x[0] {
+            let span = x - self.x[0];
+            return if span > 0.0 { total / span } else { f };
+        }
+        // x[k] ≤ start < x[k + 1] ≤ x.
+        let k = self.x.partition_point(|&xi| xi <= start) - 1;
+        let (xk, fk) = (self.x[k], self.f[k]);
+        let t = (start - xk) / (self.x[k + 1] - xk);
+        let f_start = fk + t * (self.f[k + 1] - fk);
+        let at_start = self.integral[k] + 0.5 * (fk + f_start) * (start - xk);
+        (total - at_start) / self.window
+    }
+}
+
 fn is_split(fractions: &[f64], split_fraction: f64) -> bool {
     fractions.len() >= 2 && fractions[1] >= split_fraction
 }
@@ -648,7 +727,10 @@ pub fn run_brazilian(
     cfg.backend.check(&world)?;
     let mut cpu = cfg.backend.create(cfg.threads)?;
     let mut curve = Vec::new();
+    let mut cell = LoadCell::new(cfg.load_window_m);
+    let mut load_reading_n = Vec::new();
     let (mut peak, mut peak_disp, mut ratio) = (0.0f64, 0.0, f64::NAN);
+    let mut peak_sample = 0.0f64;
     let mut census_at_peak = census(&world, radius, 0.0, 0.0);
     let mut census_after_peak: Option<FailureCensus> = None;
     let started = Instant::now();
@@ -667,24 +749,27 @@ pub fn run_brazilian(
         let approach =
             (2.0 * cfg.platen_displacement_m(world.time_s()) - 2.0 * cfg.platen_gap_m).max(0.0);
         curve.push((approach, force));
+        let reading = cell.push(approach, force);
+        load_reading_n.push(reading);
         on_sample(&world, curve.len() - 1);
         let broken = world.bonds().is_some_and(|b| b.totals().broken_faces > 0);
         if !failed {
-            if force > peak {
-                peak = force;
+            peak_sample = peak_sample.max(force);
+            if reading > peak {
+                peak = reading;
                 peak_disp = approach;
                 let elastic = world.state().bond_energy_j;
                 ratio = world.kinetic_energy() / elastic.max(f64::MIN_POSITIVE);
-                census_at_peak = census(&world, radius, approach, force);
-            } else if broken && force < cfg.failure_drop_fraction * peak {
+                census_at_peak = census(&world, radius, approach, reading);
+            } else if broken && reading < cfg.failure_drop_fraction * peak {
                 // The disc has failed: later force spikes (fragments rattling against
                 // the platens) are not its strength.
                 failed = true;
-                census_after_peak = Some(census(&world, radius, approach, force));
+                census_after_peak = Some(census(&world, radius, approach, reading));
             }
         }
         max_force = max_force.max(force);
-        if failed && force < cfg.stop_fraction * peak {
+        if failed && reading < cfg.stop_fraction * peak {
             // A candidate stop: only a split disc is past its global peak.
             split = is_split(&fragment_ranks(&world, &masses)?.0, cfg.split_fraction);
             if split {
@@ -741,6 +826,7 @@ pub fn run_brazilian(
         fragments: fractions.len(),
         largest_fragment_mass_fractions: fractions.iter().take(5).copied().collect(),
         split,
+        peak_sample_force_n: peak_sample,
         kinetic_to_elastic_at_peak: ratio,
         census_at_peak,
         census_after_peak,
@@ -752,6 +838,7 @@ pub fn run_brazilian(
         steps,
         wall_time_s,
         curve,
+        load_reading_n,
         final_elements,
     })
 }
@@ -775,6 +862,44 @@ mod tests {
             })
             .sum();
         assert!((area - 1.0).abs() < 1e-15);
+    }
+
+    /// The load cell's reading: a constant force reads as itself; a force linear in the
+    /// approach, f = a x, reads a (x − w/2) once the curve is longer than the window w
+    /// (the trapezoid rule is exact there), a (x − x₀)/2 + … before; a one-sample spike
+    /// is spread over the window.
+    #[test]
+    fn load_cell_reads_the_window_mean() {
+        let w = 50e-6;
+        let mut flat = LoadCell::new(w);
+        for i in 0..200 {
+            let r = flat.push(i as f64 * 0.7e-6, 1234.5);
+            assert!((r - 1234.5).abs() < 1e-9, "{r}");
+        }
+        let a = 3.3e6;
+        let mut ramp = LoadCell::new(w);
+        for i in 0..200 {
+            let x = i as f64 * 0.7e-6;
+            let r = ramp.push(x, a * x);
+            let expected = if x > w {
+                a * (x - 0.5 * w)
+            } else {
+                0.5 * a * x
+            };
+            assert!(
+                (r - expected).abs() < 1e-9 * a * w,
+                "x {x}: {r} vs {expected}"
+            );
+        }
+        // A spike of 10⁴ N on one sample of 1 µm spacing, on a flat 10 kN: the window
+        // holds it as a triangle of area 10⁴ N × 1 µm, so the reading rises by 200 N.
+        let mut spike = LoadCell::new(w);
+        let mut highest = 0.0f64;
+        for i in 0..200 {
+            let f = if i == 100 { 2e4 } else { 1e4 };
+            highest = highest.max(spike.push(i as f64 * 1e-6, f));
+        }
+        assert!((highest - 1.02e4).abs() < 1e-6, "{highest}");
     }
 
     /// The ramped platen: v t²/(2 t_r) during the ramp, v (t − t_r/2) after, continuous.

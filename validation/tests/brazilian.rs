@@ -48,8 +48,13 @@ fn small_disc_splits_past_its_peak() {
     // Stopped by the rule, so past the global peak: the disc is split in two.
     assert!(r.split, "{:?}", r.largest_fragment_mass_fractions);
     assert!(r.largest_fragment_mass_fractions[1] >= 0.3);
-    let peak_at = r.curve.iter().position(|c| c.1 == r.peak_force_n).unwrap();
-    assert!(r.curve[peak_at / 2].1 < r.peak_force_n);
+    let peak_at = r
+        .load_reading_n
+        .iter()
+        .position(|&f| f == r.peak_force_n)
+        .unwrap();
+    assert!(r.load_reading_n[peak_at / 2] < r.peak_force_n);
+    assert!(r.peak_sample_force_n >= r.peak_force_n);
 }
 
 /// Bad input names its key: a disc too thin for its elements (`thickness_m`), a negative

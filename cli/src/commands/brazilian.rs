@@ -170,6 +170,8 @@ fn summary_json(cfg: &BrazilianConfig, r: &BrazilianResult) -> serde_json::Value
     serde_json::json!({
         "peak_force_n": r.peak_force_n,
         "peak_displacement_m": r.peak_displacement_m,
+        "peak_sample_force_n": r.peak_sample_force_n,
+        "load_window_m": cfg.load_window_m,
         "max_force_n": r.max_force_n,
         "failure_drop_fraction": cfg.failure_drop_fraction,
         "tensile_strength_pa": r.tensile_strength_pa,
@@ -411,14 +413,15 @@ pub fn run(args: &BrazilianArgs) -> Result<()> {
     if !frames.is_empty() {
         out.add("frames.pvd", krossa_dem::pvd_collection(&frames))?;
     }
-    let mut csv = String::from("displacement_m,force_n\n");
-    for (d, f) in &r.curve {
-        writeln!(csv, "{d},{f}")?;
+    let mut csv = String::from("displacement_m,force_n,load_reading_n\n");
+    for ((d, f), reading) in r.curve.iter().zip(&r.load_reading_n) {
+        writeln!(csv, "{d},{f},{reading}")?;
     }
     out.add("curve.csv", csv)?;
     out.add_json("summary.json", &summary_json(&cfg, &r))?;
     let d_mm: Vec<f64> = r.curve.iter().map(|c| c.0 * 1e3).collect();
     let f_kn: Vec<f64> = r.curve.iter().map(|c| c.1 * 1e-3).collect();
+    let reading_kn: Vec<f64> = r.load_reading_n.iter().map(|f| f * 1e-3).collect();
     let measured: Vec<(String, Vec<f64>, Vec<f64>)> = experiments
         .iter()
         .map(|e| {
@@ -429,11 +432,18 @@ pub fn run(args: &BrazilianArgs) -> Result<()> {
             )
         })
         .collect();
-    let mut series = vec![Series {
-        name: "simulated platen force".into(),
-        x: &d_mm,
-        y: &f_kn,
-    }];
+    let mut series = vec![
+        Series {
+            name: "simulated platen force".into(),
+            x: &d_mm,
+            y: &f_kn,
+        },
+        Series {
+            name: format!("load reading ({} µm window)", cfg.load_window_m * 1e6),
+            x: &d_mm,
+            y: &reading_kn,
+        },
+    ];
     series.extend(measured.iter().map(|(name, x, y)| Series {
         name: name.clone(),
         x,
