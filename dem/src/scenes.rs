@@ -81,6 +81,21 @@ pub fn tetrahedra_bed(n: usize, cube_m: f64) -> Result<World, DemError> {
     stable(bench_config(1e-7), &walls, &bodies)
 }
 
+/// A random stretch (1 to 1.3 per axis) and rotation of a template rock.
+fn stretch_and_turn(rng: &mut ChaCha8Rng) -> (DVec3, DQuat) {
+    let stretch = DVec3::new(
+        rng.random_range(1.0..1.3),
+        rng.random_range(1.0..1.3),
+        rng.random_range(1.0..1.3),
+    );
+    let axis = DVec3::new(rng.random(), rng.random(), rng.random()) - 0.5;
+    let q = DQuat::from_axis_angle(
+        axis.normalize_or(DVec3::Z),
+        rng.random_range(0.0..std::f64::consts::TAU),
+    );
+    (stretch, q)
+}
+
 /// `n³` rigid icosahedral rocks (20 faces, randomly stretched up to 1.3 and rotated) of
 /// size `size_m` on a lattice in a closed box, falling at 0.5 m/s under gravity (run it
 /// for ~0.1 s, see [`settle`], and the bed is compacted onto the floor), r = 0.5 mm,
@@ -97,16 +112,7 @@ pub fn hull_bed(n: usize, size_m: f64, seed: u64) -> Result<World, DemError> {
         for j in 0..n {
             for k in 0..n {
                 let c = (DVec3::new(i as f64, j as f64, k as f64) + 0.5) * pitch;
-                let stretch = DVec3::new(
-                    rng.random_range(1.0..1.3),
-                    rng.random_range(1.0..1.3),
-                    rng.random_range(1.0..1.3),
-                );
-                let axis = DVec3::new(rng.random(), rng.random(), rng.random()) - 0.5;
-                let q = DQuat::from_axis_angle(
-                    axis.normalize_or(DVec3::Z),
-                    rng.random_range(0.0..std::f64::consts::TAU),
-                );
+                let (stretch, q) = stretch_and_turn(&mut rng);
                 bodies.push(rock_body(
                     ShapeKind::Icosahedron,
                     size_m,
@@ -246,4 +252,62 @@ pub fn settle(
 ) -> Result<(), DemError> {
     let steps = (seconds / world.config().time_step_s).round() as u64;
     backend.advance(world, steps)
+}
+
+/// Eight free bodies colliding in free space (no walls, no gravity), for the GPU
+/// backend's contact parity: four pairs, each an icosahedral rock (1 cm, stretched up to
+/// 1.3 and turned, seeded) and a tetrahedral element (1.2 cm legs) facing it with a face,
+/// their cores 0.3 mm + 2 r apart along x, off the element's centre and with sideways
+/// velocities so that the impacts turn the bodies and the contacts slide,
+/// closing at 1 to 2.5 m/s and spun; the pairs are 1.2 cm apart in y, so the bodies
+/// thrown sideways meet their neighbours. r = 0.5 mm, rock properties, dt = dt_c.
+///
+/// # Errors
+/// Construction errors (none).
+pub fn colliding_bodies() -> Result<World, DemError> {
+    let r = 5e-4;
+    let mut rng = ChaCha8Rng::seed_from_u64(13);
+    let mut bodies = Vec::with_capacity(8);
+    for k in 0..4 {
+        let y = 0.012 * k as f64;
+        let z = 0.001 * (k as f64 - 1.5);
+        let (stretch, q) = stretch_and_turn(&mut rng);
+        let mut rock = rock_body(
+            ShapeKind::Icosahedron,
+            0.01,
+            stretch,
+            q,
+            DVec3::new(0.0, y, z),
+            r,
+            2700.0,
+        )?;
+        // Its core's right end 0.15 mm + r left of x = 0.
+        let x_max = rock
+            .core_vertices_m
+            .iter()
+            .map(|v| v.x)
+            .fold(f64::MIN, f64::max);
+        let shift = DVec3::new(-(x_max + r + 0.00015), 0.0, 0.0);
+        for v in &mut rock.core_vertices_m {
+            *v += shift;
+        }
+        rock.center_of_mass_m += shift;
+        let speed = 0.5 + 0.25 * k as f64;
+        rock.velocity_m_s = DVec3::new(speed, 0.1 * speed, 0.0);
+        rock.angular_velocity_rad_s = DVec3::new(0.0, 20.0 * k as f64, 50.0);
+        bodies.push(rock);
+        // A face x = o.x towards the rock, the rock's centre line 4 mm inside its corner.
+        let o = DVec3::new(0.00015 + r, y - 0.004, z - 0.004);
+        let corners = [
+            o,
+            o + DVec3::new(0.0, 0.012, 0.0),
+            o + DVec3::new(0.0, 0.0, 0.012),
+            o + DVec3::new(0.012, 0.0, 0.0),
+        ];
+        let mut tet = BodyInit::tetrahedron(corners, r, 2700.0)?;
+        tet.velocity_m_s = DVec3::new(-speed, 0.0, -0.2 * speed);
+        tet.angular_velocity_rad_s = DVec3::new(-30.0, 0.0, 10.0 * k as f64);
+        bodies.push(tet);
+    }
+    stable(bench_config(1e-7), &[], &bodies)
 }

@@ -8,7 +8,7 @@
 
 use glam::DVec3;
 use krossa_dem::scenes::bonded_pair;
-use krossa_dem::{Backend, BodyInit, CpuBackend, DemConfig, DemError, GpuBackend, World};
+use krossa_dem::{Backend, CpuBackend, DemConfig, DemError, GpuBackend, World};
 use krossa_fracture::{BondMaterial, SpringLaw};
 
 const R_D: f64 = 0.5e-3;
@@ -198,11 +198,12 @@ fn bonded_rocks_match_the_cpu() {
 }
 
 /// A bond that breaks: the GPU takes the steps up to and including the break exactly as
-/// the CPU does (same step, same broken face, the rebuild pending), and refuses the next
-/// step, which needs a broad-phase rebuild, with `Unsupported`, leaving the world as it
-/// was.
+/// the CPU does (same step, same broken face, the rebuild pending), then the rebuild
+/// that follows (the two halves are a candidate pair now, kept while they are within the
+/// skin) and 2000 more steps of the halves flying apart, matching the CPU; and a world
+/// with walls is refused with `Unsupported`, naming them, the world left as it was.
 #[test]
-fn a_break_is_stepped_then_the_rebuild_refused() {
+fn a_break_is_stepped_and_the_halves_become_a_pair() {
     let Some(mut gpu) = gpu() else { return };
     let mut w = World::new(config(2e-8, DVec3::ZERO), vec![], vec![]).unwrap();
     w.add_bonded_rock(
@@ -231,45 +232,222 @@ fn a_break_is_stepped_then_the_rebuild_refused() {
     assert_eq!(g.bonds().unwrap().totals(), w.bonds().unwrap().totals());
     let d = body_differences(&w, &g);
     assert!(d[0] < 1e-12 && d[1] < 1e-9, "{d:?}");
-    let before = g.state().clone();
-    let err = gpu.advance(&mut g, 10).unwrap_err();
+    cpu.advance(&mut w, 1).unwrap();
+    gpu.advance(&mut g, 1).unwrap();
+    assert_eq!(w.state().pairs.pairs, vec![[0, 1]], "the halves are a pair");
+    assert_pairs_match(&w, &g);
+    cpu.advance(&mut w, 2000).unwrap();
+    gpu.advance(&mut g, 2000).unwrap();
+    assert_eq!(w.state().events, g.state().events);
+    assert_pairs_match(&w, &g);
+    // (No spin here: the angular momenta are round-off, so only positions, velocities
+    // and forces are compared.)
+    let d = body_differences(&w, &g);
+    assert!(d[0] < 1e-12 && d[1] < 1e-9 && d[4] < 1e-7, "{d:?}");
+
+    // Walls: refused up front, the world unchanged.
+    let mut walled = World::new(
+        config(1e-7, DVec3::ZERO),
+        vec![
+            krossa_dem::WallSpec::Box {
+                name: "box".into(),
+                min_m: DVec3::splat(-0.1),
+                max_m: DVec3::splat(0.1),
+                open_top: false,
+                motion: krossa_dem::WallMotion::Fixed,
+                wear_coefficient_per_pa: 0.0,
+            }
+            .build()
+            .unwrap(),
+        ],
+        vec![],
+    )
+    .unwrap();
+    let before = walled.state().clone();
+    let err = gpu.advance(&mut walled, 1).unwrap_err();
     assert!(
-        matches!(&err, DemError::Unsupported(m) if m.contains(&format!("step {}", k + 1))
-            && m.contains("face bond broke") && m.contains("finds 1 candidate pairs")),
+        matches!(&err, DemError::Unsupported(m) if m.contains("walls on the GPU backend")),
         "{err}"
     );
-    assert!(
-        *g.state() == before,
-        "a refused advance leaves the world as it was"
-    );
+    assert!(*walled.state() == before);
 }
 
-/// What the GPU backend cannot step yet it refuses up front, naming it: body-body
-/// candidate pairs (contacts).
-#[test]
-fn contacts_are_refused_not_skipped() {
-    let Some(mut gpu) = gpu() else { return };
-    // Two tetrahedra face to face across x = 0, 10 µm apart.
-    let c = [
-        DVec3::ZERO,
-        DVec3::new(0.02, 0.0, 0.0),
-        DVec3::new(0.0, 0.02, 0.0),
-        DVec3::new(0.0, 0.0, 0.02),
-    ];
-    let mirrored = [c[0], c[3], c[2], -c[1]].map(|p| p - DVec3::new(1e-5, 0.0, 0.0));
-    let bodies = vec![
-        BodyInit::tetrahedron(c, R_D, RHO).unwrap(),
-        BodyInit::tetrahedron(mirrored, R_D, RHO).unwrap(),
-    ];
-    let mut w = World::new(config(1e-7, DVec3::ZERO), vec![], bodies).unwrap();
-    assert!(!w.state().pairs.pairs.is_empty());
-    let before = w.state().clone();
-    let err = gpu.advance(&mut w, 1).unwrap_err();
+/// The contact histories of two worlds: the same pairs, the same feature keys per pair
+/// (so the same contacts), tangential springs within 1e-6 of the largest (or 1e-15 m);
+/// returns the largest spring difference (m).
+fn assert_pairs_match(cpu: &World, gpu: &World) -> f64 {
+    let (pc, pg) = (&cpu.state().pairs, &gpu.state().pairs);
+    assert_eq!(pc.pairs, pg.pairs, "pair lists");
+    let xi_max = pc
+        .entries
+        .iter()
+        .map(|e| e.tangential.length())
+        .fold(0.0, f64::max);
+    let mut worst = 0.0f64;
+    for p in 0..pc.pairs.len() {
+        let (hc, hg) = (pc.history(p), pg.history(p));
+        let keys = |h: &[krossa_contact::HistoryEntry]| h.iter().map(|e| e.key).collect::<Vec<_>>();
+        assert_eq!(keys(hc), keys(hg), "pair {:?}", pc.pairs[p]);
+        for (a, b) in hc.iter().zip(hg) {
+            worst = worst.max((a.tangential - b.tangential).length());
+        }
+    }
     assert!(
-        matches!(&err, DemError::Unsupported(m) if m.contains("body-body contacts")),
-        "{err}"
+        worst <= (1e-6 * xi_max).max(1e-15),
+        "springs differ by {worst:e} (largest {xi_max:e})"
     );
-    assert!(*w.state() == before);
+    worst
+}
+
+/// Steps `start` on both backends in advances of `every` steps, `samples` times; at each
+/// sample the bodies within `tol` = [position (m), velocity (m/s)], the contact counts
+/// equal, and the pair lists and histories as in [`assert_pairs_match`]. Returns the
+/// largest contact count, the samples with contacts, the largest tangential spring, the
+/// largest differences and the end states.
+fn contact_parity(
+    gpu: &mut GpuBackend,
+    start: &World,
+    samples: usize,
+    every: u64,
+    tol: [f64; 2],
+) -> ([usize; 2], f64, [f64; 3], World, World) {
+    let mut cpu = CpuBackend::new(1).unwrap();
+    let (mut on_cpu, mut on_gpu) = (start.clone(), start.clone());
+    let (mut most, mut worst) = ([0usize; 2], [0.0f64; 3]);
+    let mut xi_max = 0.0f64;
+    for _ in 0..samples {
+        cpu.advance(&mut on_cpu, every).unwrap();
+        gpu.advance(&mut on_gpu, every).unwrap();
+        let (sc, sg) = (on_cpu.state(), on_gpu.state());
+        assert_eq!(
+            (sc.step, sc.events),
+            (sg.step, sg.events),
+            "step {}",
+            sc.step
+        );
+        assert_eq!(
+            on_cpu.contact_counts(),
+            on_gpu.contact_counts(),
+            "step {}",
+            sc.step
+        );
+        let xi = assert_pairs_match(&on_cpu, &on_gpu);
+        let d = body_differences(&on_cpu, &on_gpu);
+        assert!(d[0] <= tol[0] && d[1] <= tol[1], "step {}: {d:?}", sc.step);
+        let n = on_cpu.contact_counts().0;
+        most = [most[0].max(n), most[1] + usize::from(n > 0)];
+        for e in &sc.pairs.entries {
+            xi_max = xi_max.max(e.tangential.length());
+        }
+        worst = [worst[0].max(d[0]), worst[1].max(d[1]), worst[2].max(xi)];
+    }
+    (most, xi_max, worst, on_cpu, on_gpu)
+}
+
+/// Body-body contacts on the device against the CPU: `scenes::colliding_bodies` (four
+/// icosahedral rocks striking four tetrahedra obliquely, spun, in free space), 12,000
+/// steps sampled every 500: contacts form, slide and separate across several rebuilds.
+/// At every sample the step, events (rebuilds, core penetrations), contact counts, pair
+/// lists and feature keys are equal; positions within 1e-10 m and velocities within
+/// 1e-7 m/s (of 2.5 m/s), tangential springs within 1e-6 of the largest. Both backends do
+/// the same f64 arithmetic in the same order (narrow phase, law, pair-order gather); FMA
+/// contraction on the device and its sin/cos halving round apart at 1e-16, which Hertz
+/// impacts (stiff, nonlinear) grow: measured on lavapipe below (printed). The same scene
+/// with pair (0, 1) excluded: the excluded pair never becomes a candidate on either.
+#[test]
+fn colliding_bodies_match_the_cpu() {
+    let Some(mut gpu) = gpu() else { return };
+    let start = krossa_dem::scenes::colliding_bodies().unwrap();
+    let r0 = start.state().events.rebuilds;
+    let (most, xi_max, worst, on_cpu, _) =
+        contact_parity(&mut gpu, &start, 120, 100, [1e-10, 1e-7]);
+    let rebuilds = on_cpu.state().events.rebuilds - r0;
+    eprintln!(
+        "colliding bodies: at most {} contacts, {} samples touching, largest spring \
+         {xi_max:.2e} m, {rebuilds} rebuilds, |dx| {:.2e} m, |dv| {:.2e} m/s, |dxi| {:.2e} m",
+        most[0], most[1], worst[0], worst[1], worst[2]
+    );
+    assert!(most[1] >= 4, "contacts form: {most:?}");
+    assert!(xi_max > 0.0, "and slide");
+    assert_eq!(on_cpu.contact_counts().0, 0, "and separate");
+    assert!(rebuilds >= 3, "several rebuilds: {rebuilds}");
+    let moved = on_cpu.bodies().velocity[0] - start.bodies().velocity[0];
+    assert!(moved.length() > 0.1, "the rock was struck: {moved}");
+    let mut excluded = start.clone();
+    excluded.exclude_pair(0, 1);
+    let (_, _, worst, on_cpu, _) = contact_parity(&mut gpu, &excluded, 4, 1000, [1e-10, 1e-7]);
+    eprintln!("with (0, 1) excluded: {worst:?}");
+    assert!(!on_cpu.state().pairs.pairs.contains(&[0, 1]));
+}
+
+/// A bonded rock struck by a free body: the two-tet rock of `bonded_pair` (Table 1 bond
+/// law) hit on element 1 by a 1 cm icosahedral rock at 8 m/s (obliquely): bond and
+/// contact forces in the same steps, 6000 steps sampled every 1000, the tolerances of
+/// `colliding_bodies_match_the_cpu`, the bond totals equal.
+#[test]
+fn a_bonded_rock_struck_by_a_free_body_matches_the_cpu() {
+    let Some(mut gpu) = gpu() else { return };
+    let mut w = World::new(config(2e-8, DVec3::ZERO), vec![], vec![]).unwrap();
+    w.add_bonded_rock(
+        &bonded_pair([0.0; 3]),
+        R_D,
+        RHO,
+        &law(1e-6),
+        DVec3::ZERO,
+        DVec3::ZERO,
+    )
+    .unwrap();
+    // Element 1's far vertex is (0.02, 0.02, 0.02): the rock comes from beyond it.
+    let mut rock = krossa_dem::rock_body(
+        krossa_dem::ShapeKind::Icosahedron,
+        0.01,
+        DVec3::ONE,
+        glam::DQuat::from_rotation_z(0.3),
+        DVec3::ZERO,
+        R_D,
+        RHO,
+    )
+    .unwrap();
+    // From x = 4 cm along -x towards element 1 until the cores are 2 r + 0.1 mm apart
+    // (the narrow phase's exact core distance, three secant moves).
+    let identity = krossa_contact::Pose {
+        position: DVec3::ZERO,
+        rotation: glam::DQuat::IDENTITY,
+    };
+    let b = w.bodies();
+    let element = &b.shapes[b.shape[1] as usize];
+    let element_pose = krossa_contact::Pose {
+        position: b.position[1],
+        rotation: b.rotation[1],
+    };
+    let mut shift = DVec3::new(0.04, 0.014, 0.013);
+    for _ in 0..4 {
+        let core = krossa_contact::ConvexShape::new(
+            rock.core_vertices_m.iter().map(|v| *v + shift).collect(),
+            &rock.faces,
+        )
+        .unwrap();
+        let d = krossa_contact::core_distance(&core, &identity, element, &element_pose);
+        shift.x -= d - (2.0 * R_D + 1e-4);
+    }
+    for v in &mut rock.core_vertices_m {
+        *v += shift;
+    }
+    rock.center_of_mass_m += shift;
+    rock.velocity_m_s = DVec3::new(-8.0, 0.0, 1.0);
+    w.add_bodies(vec![rock]).unwrap();
+    let (most, xi_max, worst, on_cpu, on_gpu) =
+        contact_parity(&mut gpu, &w, 6, 1000, [1e-10, 1e-7]);
+    eprintln!("bonded rock struck: contacts {most:?}, largest spring {xi_max:.2e} m, {worst:?}");
+    assert!(most[0] >= 1, "the rock strikes");
+    assert_eq!(
+        on_cpu.bonds().unwrap().totals(),
+        on_gpu.bonds().unwrap().totals()
+    );
+    assert!(
+        on_cpu.bodies().velocity[1].length() > 0.1,
+        "element 1 was struck"
+    );
 }
 
 /// CPU-only, the measurement behind the f64 choice (see the `gpu` module docs): a body
@@ -597,55 +775,6 @@ fn rebuilds_without_candidates_match_the_cpu() {
         assert!((*a - *b).length() < 1e-12, "{a} vs {b}");
     }
     assert_bodies_match(&on_cpu, &on_gpu);
-}
-
-/// The device broad phase against the CPU's: 27 rocks converging at 20 m/s; the first
-/// rebuild whose sphere pairs are not all bonded is refused by the GPU, naming the step
-/// and the count; the CPU at that step (after the same rebuilds without candidates) has
-/// exactly that many sphere pairs (`krossa_contact::sphere_pairs` less the bonded ones).
-#[test]
-fn device_broad_phase_counts_the_cpu_sphere_pairs() {
-    let Some(mut gpu) = gpu() else { return };
-    let start = converging_rocks(20.0);
-    let mut g = start.clone();
-    let err = gpu.advance(&mut g, 200_000).unwrap_err();
-    let DemError::Unsupported(msg) = &err else {
-        panic!("{err}")
-    };
-    let grab = |after: &str| -> u64 {
-        let tail = &msg[msg.find(after).unwrap_or_else(|| panic!("{msg}")) + after.len()..];
-        tail.split(|c: char| !c.is_ascii_digit())
-            .next()
-            .unwrap()
-            .parse()
-            .unwrap()
-    };
-    let (step, candidates) = (grab("step "), grab("finds "));
-    assert!(
-        *g.state() == *start.state(),
-        "a refused advance leaves the world as it was"
-    );
-    let mut w = start.clone();
-    let mut cpu = CpuBackend::new(1).unwrap();
-    cpu.advance(&mut w, step).unwrap();
-    let b = w.bodies();
-    let radii: Vec<f64> = (0..b.len())
-        .map(|i| b.core_radius_m[i] + b.dilation_m[i])
-        .collect();
-    let mut pairs = Vec::new();
-    krossa_contact::sphere_pairs(&b.position, &radii, &b.active, w.skin_m(), &mut pairs);
-    let bonds = w.bonds().unwrap();
-    pairs.retain(|p| !bonds.is_bonded(p[0], p[1]));
-    eprintln!(
-        "refused at step {step}: {candidates} candidates, CPU sphere pairs {}",
-        pairs.len()
-    );
-    assert!(candidates > 0);
-    assert_eq!(candidates, pairs.len() as u64, "{msg}");
-    // And the step before, the CPU had none: the GPU refused at the first such rebuild.
-    let mut w = start.clone();
-    cpu.advance(&mut w, step - 1).unwrap();
-    assert!(w.state().pairs.pairs.is_empty());
 }
 
 /// The device state is never state: a fresh GPU backend, one that stepped this world

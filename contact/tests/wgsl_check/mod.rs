@@ -12,7 +12,8 @@ pub struct Checked {
 
 /// Parses and validates `src` with `caps` (panics naming `what` otherwise).
 pub fn validated(src: &str, caps: naga::valid::Capabilities, what: &str) -> Checked {
-    let module = naga::front::wgsl::parse_str(src).unwrap_or_else(|e| panic!("{what} parses: {e}"));
+    let module = naga::front::wgsl::parse_str(src)
+        .unwrap_or_else(|e| panic!("{what} parses: {}", e.emit_to_string(src)));
     naga::valid::Validator::new(naga::valid::ValidationFlags::all(), caps)
         .validate(&module)
         .unwrap_or_else(|e| panic!("{what} validates: {e:?}"));

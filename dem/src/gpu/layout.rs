@@ -4,6 +4,7 @@
 //! in `gpu/mod.rs`) checks every size here against the shader's own layouter.
 
 use glam::{DQuat, DVec3};
+use krossa_contact::{HistoryEntry, PairHistory, Pose, PosedBuffer};
 use krossa_fracture::{BondSet, OnsetMode, SpringPhase, SpringState};
 
 use crate::World;
@@ -17,9 +18,19 @@ pub(super) const SPRING_BYTES: usize = 64;
 /// Bytes of one `FaceOut`.
 pub(super) const FACE_OUT_BYTES: usize = 160;
 /// Bytes of `Params`.
-pub(super) const PARAMS_BYTES: usize = 256;
+pub(super) const PARAMS_BYTES: usize = 320;
 /// Words of the control block.
-pub(super) const CONTROL_WORDS: usize = 8;
+pub(super) const CONTROL_WORDS: usize = 16;
+/// Bytes of one pair of the pair list (`vec4<u32>`: i, j, history length, 0).
+pub(super) const PAIR_BYTES: usize = 16;
+/// Bytes of one `PairOut`.
+pub(super) const PAIR_OUT_BYTES: usize = 96;
+/// Bytes of one `Hist`.
+pub(super) const HIST_BYTES: usize = 32;
+/// `MAX_CONTACTS` of `contact.wgsl`: history slots per pair.
+pub(super) const MAX_CONTACTS: usize = 16;
+/// `MAX_VERTICES` of `contact.wgsl`: vertices of a core the device narrow phase takes.
+pub(super) const MAX_VERTICES: usize = 64;
 /// `FaceOut.broke.x` of a face broken before the upload.
 pub(super) const BROKE_BEFORE: u32 = u32::MAX;
 /// "No step/body" in the control block.
@@ -87,7 +98,7 @@ pub(super) fn grid_buckets(n: usize) -> usize {
 /// `Params`: the bond law (a zero law without bonds), gravity, domain, dt, half skin,
 /// counts, the broad phase's hash mask and cell (the CPU's: 2 r_max + skin, r_max over
 /// the active bodies' bounding radii).
-pub(super) fn params(world: &World, n_faces: u32) -> Vec<u8> {
+pub(super) fn params(world: &World, n_faces: u32, excluded_at: u32) -> Vec<u8> {
     let mut w = Bytes::default();
     let law = world
         .state
@@ -115,6 +126,11 @@ pub(super) fn params(world: &World, n_faces: u32) -> Vec<u8> {
         .fold(0.0f64, f64::max);
     w.f64(2.0 * r_max + world.skin_m);
     w.f64(c.local_damping);
+    for x in world.body_law().to_wgsl_f64() {
+        w.f64(x);
+    }
+    w.u32(world.state.excluded.len() as u32);
+    w.u32(excluded_at);
     w.pad_to(PARAMS_BYTES);
     w.0
 }
@@ -136,7 +152,7 @@ pub(super) fn bodies(world: &World, omega: &[DVec3]) -> Vec<u8> {
         w.vec4(b.force[i], 0.0);
         w.vec4(b.torque[i], 0.0);
         w.vec4(*omega, 0.0);
-        w.vec4(st.verlet_reference[i], 0.0);
+        w.vec4(st.verlet_reference[i], b.dilation_m[i]);
         w.quat(st.verlet_reference_rotation[i]);
     }
     w.0
@@ -237,6 +253,171 @@ pub(super) fn bonds(bonds: &BondSet, n_bodies: usize) -> [Vec<u8>; 4] {
         iw.u32(*x);
     }
     [fw.0, sw.0, ow.0, iw.0]
+}
+
+/// The cores for the device narrow phase: `topo` (per body its shape header and posed
+/// base, then per shape the header `nv, nf, ne, ns, faces_at, sides_at, edges_at,
+/// geo_at`, its faces (first side, count), sides (face across, edge) and edges
+/// (v0, v1, f0 | f1 << 16, flip), then the excluded pairs), `geo` (per shape its
+/// body-frame vertices, face normals with the offsets in w, side cosines, edge
+/// (1/length, cos)), the posed cores' length in vec4s, and where the excluded pairs
+/// start in `topo`. The topology is the CPU's own (`PosedCore` of the shape), so the
+/// device walks the faces, sides and edges in the CPU's order.
+pub(super) struct Cores {
+    pub(super) topo: Vec<u8>,
+    pub(super) geo: Vec<u8>,
+    pub(super) posed_vec4s: usize,
+    pub(super) excluded_at: u32,
+}
+
+/// The [`Cores`] of `world`'s bodies, or the first shape the device cannot take.
+pub(super) fn cores(world: &World) -> Result<Cores, String> {
+    let b = &world.state.bodies;
+    let mut topo: Vec<u32> = vec![0; 2 * b.len()];
+    let mut geo = Bytes::default();
+    let mut header_of = Vec::with_capacity(b.shapes.len());
+    let mut sizes = Vec::with_capacity(b.shapes.len());
+    let mut buffer = PosedBuffer::default();
+    let identity = Pose {
+        position: DVec3::ZERO,
+        rotation: DQuat::IDENTITY,
+    };
+    for (k, shape) in b.shapes.iter().enumerate() {
+        let core = buffer.pose(shape, &identity);
+        let (nv, nf, ne, ns) = (
+            core.vertices.len(),
+            core.faces.len(),
+            core.edges.len(),
+            core.sides.len(),
+        );
+        if nv > MAX_VERTICES || nf >= 1 << 16 {
+            return Err(format!(
+                "core {k} has {nv} vertices and {nf} faces; the device narrow phase takes at                  most {MAX_VERTICES} vertices"
+            ));
+        }
+        let h = topo.len() as u32;
+        let geo_at = (geo.0.len() / 32) as u32;
+        let faces_at = h + 8;
+        let sides_at = faces_at + 2 * nf as u32;
+        let edges_at = sides_at + 2 * ns as u32;
+        topo.extend([
+            nv as u32, nf as u32, ne as u32, ns as u32, faces_at, sides_at, edges_at, geo_at,
+        ]);
+        topo.extend(
+            core.faces
+                .iter()
+                .flat_map(|f| [u32::from(f[0]), u32::from(f[1])]),
+        );
+        topo.extend(
+            core.sides
+                .iter()
+                .flat_map(|s| [u32::from(s.across), u32::from(s.edge)]),
+        );
+        topo.extend(core.edges.iter().flat_map(|e| {
+            [
+                u32::from(e.v[0]),
+                u32::from(e.v[1]),
+                u32::from(e.faces[0]) | u32::from(e.faces[1]) << 16,
+                u32::from(e.flip),
+            ]
+        }));
+        for v in shape.vertices() {
+            geo.vec4(*v, 0.0);
+        }
+        for f in shape.faces() {
+            geo.vec4(f.normal, f.offset);
+        }
+        for s in core.sides {
+            geo.vec4(DVec3::new(s.cos, 0.0, 0.0), 0.0);
+        }
+        for e in core.edges {
+            geo.vec4(DVec3::new(e.inv_len, e.cos, 0.0), 0.0);
+        }
+        header_of.push(h);
+        sizes.push(nv + nf);
+    }
+    let mut posed = 0usize;
+    for i in 0..b.len() {
+        let s = b.shape[i] as usize;
+        topo[2 * i] = header_of[s];
+        topo[2 * i + 1] = posed as u32;
+        posed += sizes[s];
+    }
+    let excluded_at = topo.len() as u32;
+    topo.extend(world.state.excluded.iter().flatten());
+    let mut t = Bytes::default();
+    for x in topo {
+        t.u32(x);
+    }
+    Ok(Cores {
+        topo: t.0,
+        geo: geo.0,
+        posed_vec4s: posed,
+        excluded_at,
+    })
+}
+
+/// The world's pair list and histories as the `pairs` and `hist` arrays of capacity
+/// `cap` pairs, or the first pair whose history the device cannot hold.
+pub(super) fn pair_list(
+    pairs: &PairHistory<[u32; 2]>,
+    cap: usize,
+) -> Result<(Vec<u8>, Vec<u8>), String> {
+    let mut pw = Bytes(Vec::with_capacity(cap * PAIR_BYTES));
+    let mut hw = Bytes(vec![0; cap * MAX_CONTACTS * HIST_BYTES]);
+    for (p, &[i, j]) in pairs.pairs.iter().enumerate() {
+        let h = pairs.history(p);
+        if h.len() > MAX_CONTACTS {
+            return Err(format!(
+                "pair ({i}, {j}) has {} feature contacts; the device keeps at most                  {MAX_CONTACTS} per pair",
+                h.len()
+            ));
+        }
+        for x in [i, j, h.len() as u32, 0] {
+            pw.u32(x);
+        }
+        for (k, e) in h.iter().enumerate() {
+            let mut w = Bytes::default();
+            w.vec4(e.tangential, 0.0);
+            w.0.truncate(24);
+            w.u32(e.key as u32);
+            w.u32((e.key >> 32) as u32);
+            let at = (p * MAX_CONTACTS + k) * HIST_BYTES;
+            hw.0[at..at + HIST_BYTES].copy_from_slice(&w.0);
+        }
+    }
+    pw.pad_to(cap * PAIR_BYTES);
+    Ok((pw.0, hw.0))
+}
+
+/// The pair list and histories read back (`n` pairs).
+pub(super) fn read_pairs(pairs: &[u8], hist: &[u8], n: usize) -> PairHistory<[u32; 2]> {
+    let (rp, rh) = (Reader(pairs), Reader(hist));
+    let mut out = PairHistory {
+        pairs: Vec::with_capacity(n),
+        ranges: Vec::with_capacity(n),
+        entries: Vec::new(),
+    };
+    for p in 0..n {
+        let at = p * PAIR_BYTES;
+        out.pairs.push([rp.u32(at), rp.u32(at + 4)]);
+        let len = rp.u32(at + 8);
+        out.ranges.push([out.entries.len() as u32, len]);
+        for k in 0..len as usize {
+            let at = (p * MAX_CONTACTS + k) * HIST_BYTES;
+            out.entries.push(HistoryEntry {
+                key: u64::from(rh.u32(at + 24)) | u64::from(rh.u32(at + 28)) << 32,
+                tangential: rh.vec3(at),
+            });
+        }
+    }
+    out
+}
+
+/// Words of the rebuild's and the gather's scratch for `n` bodies and `cap` pairs (the
+/// regions of `contact.wgsl`).
+pub(super) fn scratch_words(n: usize, cap: usize) -> usize {
+    4 * n + 4 + 4 * cap
 }
 
 /// The springs read back.

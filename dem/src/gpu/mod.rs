@@ -4,41 +4,59 @@
 //! [`GpuBackend`] owns a wgpu device and, per world revision, the device buffers of the
 //! world's state: the bodies (pose, velocities, mass and inertia, last forces, ω, the
 //! Verlet reference), the face bonds (geometry, springs, per-face outputs, the per-body
-//! incidence in face order) and a control block. It uploads when the world's revision is
-//! not the one it stamped after its last [`Backend::advance`], records all the steps of an
-//! advance as compute dispatches (four kernels per step, `step.wgsl`), and reads back once,
-//! at the end of the advance (bodies, springs, face outputs, control block).
+//! incidence in face order), the cores (topology and body-frame geometry of each shape,
+//! the posed cores), the candidate pair list with its contact histories, and a control
+//! block. It uploads when the world's revision is not the one it stamped after its last
+//! [`Backend::advance`], records all the steps of an advance as compute dispatches (six
+//! kernels per step, `step.wgsl` and `contact.wgsl`), and reads back once, at the end of
+//! the advance (bodies, springs, face outputs, pairs and histories, control block).
 //!
 //! **What runs on the device.** Each step: the half kick, drift and the
 //! Dullweber–Leimkuhler–McLachlan free rotation (`integrate.rs` line for line), ω, the NaN
-//! and domain guard and the Verlet check, exact as the CPU's (`kick_drift`); the bond law
-//! on every face bond (`bond_faces`, the f64 twin of `krossa_fracture::node_spring_response`
-//! from [`krossa_fracture::law_wgsl_f64`], so the law has one home); the per-body gather
-//! of the bond forces in face order, Cundall's local damping where the world has it,
-//! the second half kick and ω (`gather_kick`). The
-//! elastic energy, the onset/break totals and the broken faces are tallied on the device
-//! and folded into the world's [`krossa_fracture::BondSet`] at the read-back.
+//! and domain guard and the Verlet check, exact as the CPU's (`kick_drift`); every core
+//! posed in the world frame (`pose_cores`, `PosedChunk::pose`); per candidate pair the
+//! narrow phase of dilated polyhedra (`contact_pairs`: `krossa_contact`'s `contacts_in`
+//! ported — separating face planes, vertex-core contacts by the closest-feature search,
+//! the vertex-vertex pair kept once, edge-edge contacts with the Gauss-map screen and
+//! the normal-cone test, the CPU's feature keys and contact order) and the contact law
+//! (`resolve_pair`: the pair's summed stiffness, the f64 twin of `krossa_contact`'s law
+//! from [`krossa_contact::law_wgsl_f64`], each contact's tangential spring looked up by
+//! feature key); the bond law on every face bond (`bond_faces`, the f64 twin of
+//! `krossa_fracture::node_spring_response` from [`krossa_fracture::law_wgsl_f64`], so each
+//! law has one home); per body the contact forces gathered in pair order, then the bond
+//! forces added in face order, Cundall's local damping where the world has it, the second
+//! half kick and ω (`gather_kick`). The elastic energy, the onset/break totals and the
+//! broken faces are tallied on the device and folded into the world's
+//! [`krossa_fracture::BondSet`] at the read-back; core penetrations are counted there too.
 //!
-//! **Rebuilds.** A step whose Verlet check (or a face broken the step before) calls for a
+//! **Rebuilds.** A step whose Verlet check (or a face broken the step before, or a body
+//! leaving the domain: deactivated on the device, as `check_bodies` does) calls for a
 //! rebuild latches; the other bodies finish their drift, the rest of the step and any
-//! later step of the batch do nothing. The host, which reads the 32-byte control block
-//! after every batch of 256 steps, then runs the device broad phase (`grid_clear`,
-//! `grid_insert`, `grid_count`: cell lists by hash of the CPU's cells, 2 r_max + skin,
-//! walked over the 27 neighbour cells, a body counted only in its own cell), which counts
-//! the CPU's sphere pairs less the bonded ones. A body that left the domain is deactivated
-//! on the device (as `check_bodies` does, counted in [`crate::Events::left_domain`]) and
-//! calls for the same rebuild. None: the rebuild is only a new Verlet
-//! reference (`rebuild_finish`), counted in [`crate::Events::rebuilds`], and the step
-//! goes on, as on the CPU. Any: the step needs the narrow phase, and is refused. The
-//! counts are integer atomics, so the result does not depend on the order of the lists.
+//! later step of the batch do nothing. The host, which reads the 64-byte control block
+//! after every batch of 256 steps, then runs the device rebuild: cell lists by hash of the
+//! CPU's cells (2 r_max + skin); per body its candidates (the CPU's sphere pairs, i < j,
+//! less the excluded pairs — binary search in the world's sorted list — and the bonded
+//! ones) counted, an exclusive prefix sum (one workgroup; integer sums, exact in any
+//! order), the control block read for the total (the pair buffers grown if it does not
+//! fit, keeping the list and histories), the candidates filled at their prefix and sorted
+//! by j (so the list is `sphere_pairs`' order); each kept where the narrow phase with
+//! both radii grown by half the skin finds a contact (the CPU's `rebuild`), compacted by a
+//! second prefix sum; each kept pair's histories copied from the same pair in the list
+//! before (binary search: both lists are sorted), as `PairHistory::rebuild`; the per-body
+//! gather lists (the pairs whose second body it is, sorted, then its first-body range);
+//! the new Verlet reference; then the rest of the step. Each is counted in
+//! [`crate::Events::rebuilds`], at the CPU's steps.
 //!
 //! **What it refuses** ([`DemError::Unsupported`], the world left as it was at the call):
-//! walls; a world with body-body candidate pairs or excluded pairs; a rebuild that finds
-//! candidates (contacts: the device narrow phase, contact law kernels and histories are not
-//! written yet; the contact law's WGSL twin is, `krossa_contact::law_wgsl_f64`); a Verlet check within 1e-12 of half the skin (where the two acos may
-//! round apart); a world whose arrays exceed the adapter's binding size (lavapipe: 128 MiB,
-//! 419,430 bodies). So it steps worlds of bonded rocks and free bodies that never come
-//! within the skin of one another, exactly as the CPU would, or says why it cannot.
+//! walls (the body-wall narrow phase, the wall-triangle grid and wear are not on the
+//! device); a core of more than 64 vertices; a pair with more than 16 feature contacts
+//! (the history slots per pair; refused at the step it happens, naming the pair); a
+//! Verlet check within 1e-12 of half the skin (where the two acos may round apart); a
+//! world whose arrays exceed the adapter's binding size (lavapipe: 128 MiB, 419,430 bodies,
+//! 262,144 pairs of history). An adapter with fewer than 17 storage buffers per shader
+//! stage is not used ([`DemError::GpuUnavailable`]). So it steps worlds of bonded rocks,
+//! free elements and rigid rocks in free space, with contacts, exactly as the CPU would,
+//! or says why it cannot.
 //!
 //! **Precision: f64 on the device** (the adapter must have [`wgpu::Features::SHADER_F64`];
 //! lavapipe has it, and so do data-centre GPUs, the H100 at half its f32 rate). The
@@ -57,8 +75,15 @@
 //! larger arguments into its range), and the B-K power is evaluated in f32 (see
 //! [`krossa_fracture::law_wgsl_f64`]).
 //!
-//! **Invariant:** no float atomics: every force is summed per body in face order, the
-//! CPU's sequential order, so a body's force does not depend on the schedule.
+//! Contacts (`colliding_bodies_match_the_cpu`, `a_bonded_rock_struck_by_a_free_body_…`,
+//! lavapipe): positions within 3e-15 m, velocities 3e-13 m/s, tangential springs 1e-20 m
+//! of the CPU over 12,000 steps of oblique impacts, 65 rebuilds, the same pairs, feature
+//! keys and contact counts at every sample.
+//!
+//! **Invariant:** no float atomics: every force is summed per body in the CPU's order
+//! (contacts in pair order, then bonds in face order), so a body's force does not depend
+//! on the schedule; the pair list is sorted as the CPU's, whatever order the device
+//! found the candidates in.
 //!
 //! **Invariant:** the world is written only by a successful advance, at its end; a refused
 //! or failed advance leaves it as it was at the call.
@@ -77,28 +102,76 @@ use wgpu::util::DeviceExt;
 use crate::integrate::angular_velocity;
 use crate::{Backend, DemError, PhaseTimes, World};
 
-/// The kernels of `step.wgsl`: one step's four in dispatch order, then the rebuild's
-/// broad phase (clear, insert, count) and its finish.
-const KERNELS: [&str; 8] = [
+/// The kernels of `step.wgsl` and `contact.wgsl`, in source order (the order naga lists
+/// them): dispatched by name through [`kernel`].
+const KERNELS: [&str; 21] = [
     "kick_drift",
     "bond_faces",
     "gather_kick",
     "finish_step",
     "grid_clear",
     "grid_insert",
-    "grid_count",
     "rebuild_finish",
+    "pose_cores",
+    "contact_pairs",
+    "pair_count",
+    "scan_counts",
+    "pair_fill",
+    "pair_near",
+    "scan_keep",
+    "pair_compact",
+    "pairs_commit",
+    "adj_clear",
+    "adj_count",
+    "scan_adj",
+    "adj_fill",
+    "adj_sort",
 ];
+/// One step's kernels, in dispatch order.
+const STEP: [&str; 6] = [
+    "kick_drift",
+    "pose_cores",
+    "contact_pairs",
+    "bond_faces",
+    "gather_kick",
+    "finish_step",
+];
+/// Storage buffers of the step's bind group (bindings 0..).
+const BINDINGS: usize = 17;
+/// Bindings of the buffers whose size follows the pair capacity (11..17: the pair list,
+/// the one before the last rebuild, the per-pair forces, the histories, the ones before
+/// the last rebuild, the rebuild's and the gather's scratch).
+const B_PAIRS: usize = 11;
+const B_PAIRS_PREV: usize = 12;
+const B_HIST: usize = 14;
+const B_HIST_PREV: usize = 15;
 /// Invocations per workgroup of the per-body and per-face kernels.
 const WORKGROUP: u32 = 64;
 /// Steps recorded per command buffer (a submission each).
 const STEPS_PER_SUBMIT: u64 = 256;
 
-/// The step shader: the f64 bond law, then the step kernels.
+/// The index of kernel `name` in [`KERNELS`].
+fn kernel(name: &str) -> usize {
+    KERNELS
+        .iter()
+        .position(|k| *k == name)
+        .unwrap_or_else(|| unreachable!("kernel {name} is in KERNELS"))
+}
+
+/// Workgroups of 64 for `n` invocations (at least one).
+fn groups(n: usize) -> u32 {
+    (n as u32).div_ceil(WORKGROUP).max(1)
+}
+
+/// The step shader: the f64 bond law and contact law, then the step and contact kernels.
 pub fn step_shader_source() -> String {
     let mut s = krossa_fracture::law_wgsl_f64();
     s.push('\n');
+    s.push_str(&krossa_contact::law_wgsl_f64());
+    s.push('\n');
     s.push_str(include_str!("step.wgsl"));
+    s.push('\n');
+    s.push_str(include_str!("contact.wgsl"));
     s
 }
 
@@ -131,13 +204,30 @@ pub struct GpuBackend {
 struct Resources {
     n_bodies: usize,
     n_faces: usize,
-    bodies: wgpu::Buffer,
-    springs: wgpu::Buffer,
-    face_out: wgpu::Buffer,
-    control: wgpu::Buffer,
+    /// The buffers by binding (`step.wgsl`'s bindings 0..[`BINDINGS`]).
+    buffers: Vec<wgpu::Buffer>,
     bind_group: wgpu::BindGroup,
+    /// Pairs the pair-sized buffers hold.
+    cap: usize,
+    /// Pairs in the device's pair list (the host's copy of `control[C_NPAIRS]`).
+    n_pairs: usize,
     /// The bond totals at the upload (the device counts events since).
     totals_at_upload: BondTotals,
+}
+
+impl Resources {
+    fn bodies(&self) -> &wgpu::Buffer {
+        &self.buffers[1]
+    }
+    fn springs(&self) -> &wgpu::Buffer {
+        &self.buffers[3]
+    }
+    fn face_out(&self) -> &wgpu::Buffer {
+        &self.buffers[4]
+    }
+    fn control(&self) -> &wgpu::Buffer {
+        &self.buffers[6]
+    }
 }
 
 impl GpuBackend {
@@ -189,6 +279,14 @@ impl GpuBackend {
             backend: format!("{:?}", ai.backend).to_lowercase(),
             device_type: format!("{:?}", ai.device_type),
         };
+        let have = adapter.limits().max_storage_buffers_per_shader_stage;
+        if (have as usize) < BINDINGS {
+            return Err(DemError::GpuUnavailable(format!(
+                "{}: the GPU backend binds {BINDINGS} storage buffers per compute shader; \
+                 the adapter allows {have}",
+                info.name
+            )));
+        }
         let (device, queue) = adapter
             .request_device(&wgpu::DeviceDescriptor {
                 label: Some("krossa"),
@@ -213,18 +311,15 @@ impl GpuBackend {
             },
             count: None,
         };
+        // Read-only: params, faces, incidence, topo, geo, the pair list and histories
+        // before the last rebuild.
+        let read_only = [0, 2, 5, 8, 9, B_PAIRS_PREV, B_HIST_PREV];
+        let entries: Vec<wgpu::BindGroupLayoutEntry> = (0..BINDINGS)
+            .map(|b| storage(b as u32, read_only.contains(&b)))
+            .collect();
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("krossa step"),
-            entries: &[
-                storage(0, true),
-                storage(1, false),
-                storage(2, true),
-                storage(3, false),
-                storage(4, false),
-                storage(5, true),
-                storage(6, false),
-                storage(7, false),
-            ],
+            entries: &entries,
         });
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("krossa step"),
@@ -288,13 +383,6 @@ impl GpuBackend {
             .res
             .as_ref()
             .ok_or_else(|| DemError::Gpu("no device state after the upload (internal)".into()))?;
-        let groups = |n: usize| (n as u32).div_ceil(WORKGROUP).max(1);
-        let sizes = [
-            groups(res.n_bodies),
-            groups(res.n_faces),
-            groups(res.n_bodies),
-            1,
-        ];
         let wait = |device: &wgpu::Device| {
             device
                 .poll(wgpu::PollType::wait_indefinitely())
@@ -302,13 +390,11 @@ impl GpuBackend {
                 .map_err(|e| DemError::Gpu(format!("{e}")))
         };
         // The control block as an advance starts it (nothing latched).
-        let mut control = [0u32; layout::CONTROL_WORDS];
-        control[1] = layout::NONE;
-        control[4] = layout::NONE;
-        let bytes: Vec<u8> = control.iter().flat_map(|w| w.to_le_bytes()).collect();
-        let mut out = Vec::with_capacity(KERNELS.len());
-        for ((name, pipeline), n) in KERNELS.iter().zip(&self.pipelines).zip(sizes) {
-            self.queue.write_buffer(&res.control, 0, &bytes);
+        let bytes = control_block(res, false);
+        let mut out = Vec::with_capacity(STEP.len());
+        for name in STEP {
+            let n = step_groups(res, name);
+            self.queue.write_buffer(res.control(), 0, &bytes);
             wait(&self.device)?;
             let t = std::time::Instant::now();
             let mut encoder = self
@@ -320,7 +406,7 @@ impl GpuBackend {
                     timestamp_writes: None,
                 });
                 pass.set_bind_group(0, &res.bind_group, &[]);
-                pass.set_pipeline(pipeline);
+                pass.set_pipeline(&self.pipelines[kernel(name)]);
                 for _ in 0..dispatches.max(1) {
                     pass.dispatch_workgroups(n, 1, 1);
                 }
@@ -328,7 +414,7 @@ impl GpuBackend {
             self.queue.submit([encoder.finish()]);
             wait(&self.device)?;
             out.push((
-                *name,
+                name,
                 t.elapsed().as_secs_f64() / f64::from(dispatches.max(1)),
             ));
         }
@@ -347,31 +433,111 @@ impl GpuBackend {
                 world.walls.len()
             ));
         }
-        if !st.pairs.pairs.is_empty() {
-            return Some(format!(
-                "body-body contacts on the GPU backend: not yet (this world has {} \
-                 candidate pairs; the device broad and narrow phase are not written)",
-                st.pairs.pairs.len()
-            ));
-        }
-        if !st.excluded.is_empty() {
-            return Some(format!(
-                "excluded pairs on the GPU backend: not yet ({} in this world)",
-                st.excluded.len()
-            ));
-        }
         if st.verlet_reference.len() != st.bodies.len()
             || st.verlet_reference_rotation.len() != st.bodies.len()
         {
             return Some("a world without a Verlet reference for every body".into());
         }
-        if st.bodies.len() >= u32::MAX as usize / 4 {
+        if st.bodies.len() >= u32::MAX as usize / 8 {
             return Some(format!(
                 "{} bodies: too many for u32 indices",
                 st.bodies.len()
             ));
         }
         None
+    }
+
+    /// A storage buffer (copyable both ways) of `bytes`, or zeroed `len` bytes; never
+    /// empty (an empty array gets 512 zero bytes: no zero-sized bindings).
+    fn buffer(&self, label: &str, bytes: Option<&[u8]>, len: usize) -> wgpu::Buffer {
+        let usage = wgpu::BufferUsages::STORAGE
+            | wgpu::BufferUsages::COPY_SRC
+            | wgpu::BufferUsages::COPY_DST;
+        match bytes {
+            Some(b) if !b.is_empty() => {
+                self.device
+                    .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                        label: Some(label),
+                        contents: b,
+                        usage,
+                    })
+            }
+            _ => self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: len.max(512).next_multiple_of(4) as u64,
+                usage,
+                mapped_at_creation: false,
+            }),
+        }
+    }
+
+    /// Refuses an array larger than one binding of this adapter (lavapipe: 128 MiB;
+    /// data-centre GPUs: up to 4 GiB).
+    fn check_binding(&self, name: &str, len: usize, per: usize) -> Result<(), DemError> {
+        let limits = self.device.limits();
+        let cap = limits
+            .max_storage_buffer_binding_size
+            .min(limits.max_buffer_size);
+        if len as u64 > cap {
+            return Err(DemError::Unsupported(format!(
+                "the {name} need {len} bytes in one binding; {} allows {cap} (at most {} of \
+                 them on this adapter)",
+                self.info.name,
+                cap / per.max(1) as u64
+            )));
+        }
+        Ok(())
+    }
+
+    /// The pair-sized buffers for `cap` pairs of `n` bodies (pairs and histories given, or
+    /// zeroed), checked against the binding limits.
+    fn pair_buffers(
+        &self,
+        n: usize,
+        cap: usize,
+        contents: Option<(&[u8], &[u8])>,
+    ) -> Result<[wgpu::Buffer; 6], DemError> {
+        let hist_len = cap * layout::MAX_CONTACTS * layout::HIST_BYTES;
+        let scratch_len = 4 * layout::scratch_words(n, cap);
+        for (name, len, per) in [
+            (
+                "pair histories",
+                hist_len,
+                layout::MAX_CONTACTS * layout::HIST_BYTES,
+            ),
+            (
+                "pair outputs",
+                cap * layout::PAIR_OUT_BYTES,
+                layout::PAIR_OUT_BYTES,
+            ),
+            ("pair-list scratch", scratch_len, 16),
+        ] {
+            self.check_binding(name, len, per)?;
+        }
+        let (pairs, hist) = contents.unzip();
+        Ok([
+            self.buffer("pairs", pairs, cap * layout::PAIR_BYTES),
+            self.buffer("pairs before", None, cap * layout::PAIR_BYTES),
+            self.buffer("pair out", None, cap * layout::PAIR_OUT_BYTES),
+            self.buffer("histories", hist, hist_len),
+            self.buffer("histories before", None, hist_len),
+            self.buffer("scratch", None, scratch_len),
+        ])
+    }
+
+    fn bind_group(&self, buffers: &[wgpu::Buffer]) -> wgpu::BindGroup {
+        self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("krossa step"),
+            layout: &self.layout,
+            entries: &buffers
+                .iter()
+                .enumerate()
+                .map(|(k, buf)| wgpu::BindGroupEntry {
+                    binding: k as u32,
+                    resource: buf.as_entire_binding(),
+                })
+                .collect::<Vec<_>>(),
+        })
     }
 
     /// Uploads the world's state unless it is the one this backend left.
@@ -404,75 +570,39 @@ impl GpuBackend {
                 vec![0; 4 * (b.len() + 1)],
             ],
         };
-        // Every array is one binding: it must fit the adapter's binding and buffer limits
-        // (lavapipe: 128 MiB, i.e. 419,430 bodies; data-centre GPUs: up to 4 GiB).
-        let limits = self.device.limits();
-        let cap = limits
-            .max_storage_buffer_binding_size
-            .min(limits.max_buffer_size);
+        let cores = layout::cores(world).map_err(DemError::Unsupported)?;
+        let n_pairs = st.pairs.pairs.len();
+        let cap = (2 * n_pairs).max(b.len()).max(64);
+        let (pairs, hist) = layout::pair_list(&st.pairs, cap).map_err(DemError::Unsupported)?;
         for (name, len, per) in [
             ("bodies", b.len() * layout::BODY_BYTES, layout::BODY_BYTES),
             ("face bonds", faces.len(), layout::FACE_BYTES),
             ("springs", springs.len(), 3 * layout::SPRING_BYTES),
             ("face outputs", face_out.len(), layout::FACE_OUT_BYTES),
+            ("posed cores", 32 * cores.posed_vec4s, 32),
         ] {
-            if len as u64 > cap {
-                return Err(DemError::Unsupported(format!(
-                    "the {name} need {len} bytes in one binding; {} allows {cap} (at most \
-                     {} of them on this adapter)",
-                    self.info.name,
-                    cap / per as u64
-                )));
-            }
+            self.check_binding(name, len, per)?;
         }
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let rw = wgpu::BufferUsages::STORAGE
-            | wgpu::BufferUsages::COPY_SRC
-            | wgpu::BufferUsages::COPY_DST;
-        let ro = wgpu::BufferUsages::STORAGE;
-        let buffer = |label: &str, bytes: &[u8], usage| {
-            // No zero-sized bindings: an empty array gets one zeroed element's worth.
-            let padded;
-            let contents = if bytes.is_empty() {
-                padded = vec![0u8; 512];
-                &padded[..]
-            } else {
-                bytes
-            };
-            self.device
-                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some(label),
-                    contents,
-                    usage,
-                })
-        };
-        let params = buffer("params", &layout::params(world, n_faces as u32), ro);
-        let bodies = buffer("bodies", &layout::bodies(world, &omega), rw);
-        let faces = buffer("faces", &faces, ro);
-        let springs = buffer("springs", &springs, rw);
-        let face_out = buffer("face_out", &face_out, rw);
-        let incidence = buffer("incidence", &incidence, ro);
-        let control = buffer("control", &[0u8; 4 * layout::CONTROL_WORDS], rw);
-        let grid = buffer(
-            "grid",
-            &vec![0u8; 4 * (layout::grid_buckets(b.len()) + b.len())],
-            rw,
-        );
-        let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("krossa step"),
-            layout: &self.layout,
-            entries: &[
-                &params, &bodies, &faces, &springs, &face_out, &incidence, &control, &grid,
-            ]
-            .iter()
-            .enumerate()
-            .map(|(k, buf)| wgpu::BindGroupEntry {
-                binding: k as u32,
-                resource: buf.as_entire_binding(),
-            })
-            .collect::<Vec<_>>(),
-        });
+        let params = layout::params(world, n_faces as u32, cores.excluded_at);
+        let grid = vec![0u8; 4 * (layout::grid_buckets(b.len()) + b.len())];
+        let control = [0u8; 4 * layout::CONTROL_WORDS];
+        let mut buffers = vec![
+            self.buffer("params", Some(&params), 0),
+            self.buffer("bodies", Some(&layout::bodies(world, &omega)), 0),
+            self.buffer("faces", Some(&faces), 0),
+            self.buffer("springs", Some(&springs), 0),
+            self.buffer("face_out", Some(&face_out), 0),
+            self.buffer("incidence", Some(&incidence), 0),
+            self.buffer("control", Some(&control), 0),
+            self.buffer("grid", Some(&grid), 0),
+            self.buffer("topo", Some(&cores.topo), 0),
+            self.buffer("geo", Some(&cores.geo), 0),
+            self.buffer("posed", None, 32 * cores.posed_vec4s),
+        ];
+        buffers.extend(self.pair_buffers(b.len(), cap, Some((&pairs, &hist)))?);
+        let bind_group = self.bind_group(&buffers);
         for (kind, scope) in [("validation", validation), ("out of memory", scope)] {
             if let Some(e) = pollster::block_on(scope.pop()) {
                 return Err(DemError::Gpu(format!(
@@ -481,17 +611,63 @@ impl GpuBackend {
                 )));
             }
         }
-        self.res = Some(Resources {
+        let res = Resources {
             n_bodies: b.len(),
             n_faces,
-            bodies,
-            springs,
-            face_out,
-            control,
+            buffers,
             bind_group,
+            cap,
+            n_pairs,
             totals_at_upload: st.bonds.as_ref().map(|s| s.totals()).unwrap_or_default(),
+        };
+        // The gather lists of the uploaded pair list.
+        self.queue
+            .write_buffer(res.control(), 0, &control_block(&res, false));
+        self.record(&res, |pass, pipes| {
+            let n = res.n_bodies;
+            for (name, g) in [
+                ("adj_clear", groups(n + 1)),
+                ("adj_count", groups(n_pairs)),
+                ("scan_adj", 1),
+                ("adj_fill", groups(n_pairs)),
+                ("adj_sort", groups(n)),
+            ] {
+                pass.set_pipeline(&pipes[kernel(name)]);
+                pass.dispatch_workgroups(g, 1, 1);
+            }
         });
+        self.res = Some(res);
         self.synced = Some(world.revision());
+        Ok(())
+    }
+
+    /// Grows the pair-sized buffers of `res` to hold `need` pairs, keeping the pair list
+    /// and its histories (the rebuild's scratch is rebuilt by the caller).
+    fn grow(&self, res: &mut Resources, need: usize) -> Result<(), DemError> {
+        let cap = need.max(2 * res.cap);
+        let fresh = self.pair_buffers(res.n_bodies, cap, None)?;
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("grow"),
+            });
+        for (binding, len) in [
+            (B_PAIRS, res.cap * layout::PAIR_BYTES),
+            (B_HIST, res.cap * layout::MAX_CONTACTS * layout::HIST_BYTES),
+        ] {
+            let dst = &fresh[binding - B_PAIRS];
+            encoder.copy_buffer_to_buffer(&res.buffers[binding], 0, dst, 0, len as u64);
+        }
+        self.queue.submit([encoder.finish()]);
+        for (k, buf) in fresh.into_iter().enumerate() {
+            res.buffers[B_PAIRS + k] = buf;
+        }
+        res.bind_group = self.bind_group(&res.buffers);
+        res.cap = cap;
+        let cap_word = u32::try_from(cap)
+            .map_err(|_| DemError::Unsupported(format!("{cap} candidate pairs")))?;
+        self.queue
+            .write_buffer(res.control(), 4 * 9, &cap_word.to_le_bytes());
         Ok(())
     }
 
@@ -544,10 +720,12 @@ impl GpuBackend {
         Ok(out)
     }
 
-    /// Records one compute pass (the step's bind group set) and submits it.
-    fn record(
+    /// Records one compute pass (the step's bind group set) and submits it, after
+    /// copying whole buffers `copies` (binding to binding).
+    fn record_after(
         &self,
         res: &Resources,
+        copies: &[(usize, usize)],
         f: impl FnOnce(&mut wgpu::ComputePass<'_>, &[wgpu::ComputePipeline]),
     ) {
         let mut encoder = self
@@ -555,6 +733,10 @@ impl GpuBackend {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("steps"),
             });
+        for &(src, dst) in copies {
+            let size = res.buffers[src].size();
+            encoder.copy_buffer_to_buffer(&res.buffers[src], 0, &res.buffers[dst], 0, size);
+        }
         {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("steps"),
@@ -566,42 +748,123 @@ impl GpuBackend {
         self.queue.submit([encoder.finish()]);
     }
 
-    /// Runs `steps` steps on the device and folds the result into `world`.
-    fn run(&mut self, world: &mut World, steps: u64) -> Result<(), DemError> {
-        let res = self.res.as_ref().ok_or_else(|| {
+    /// [`Self::record_after`] without copies.
+    fn record(
+        &self,
+        res: &Resources,
+        f: impl FnOnce(&mut wgpu::ComputePass<'_>, &[wgpu::ComputePipeline]),
+    ) {
+        self.record_after(res, &[], f);
+    }
+
+    /// The control block's words read back.
+    fn control_words(&self, res: &Resources) -> Result<[u32; layout::CONTROL_WORDS], DemError> {
+        let c = self.download(&[res.control()])?;
+        let r = layout::Reader(&c[0]);
+        Ok(std::array::from_fn(|k| r.u32(4 * k)))
+    }
+
+    /// The device's rebuild, after a step latched for one: the candidate pairs (counted,
+    /// the buffers grown if they do not fit, filled in the CPU's order), kept where the
+    /// dilated cores are within the skin, the histories carried over by pair, the gather
+    /// lists, the new Verlet reference; then the rest of the step.
+    fn rebuild(&mut self) -> Result<(), DemError> {
+        let mut res = self.res.take().ok_or_else(|| {
             DemError::Unsupported("GPU backend: no device state (internal)".into())
         })?;
-        let mut control = [0u32; layout::CONTROL_WORDS];
-        control[1] = layout::NONE;
-        control[3] = u32::from(world.state.rebuild_pending);
-        control[4] = layout::NONE;
-        let bytes: Vec<u8> = control.iter().flat_map(|w| w.to_le_bytes()).collect();
-        self.queue.write_buffer(&res.control, 0, &bytes);
-        let groups = |n: usize| (n as u32).div_ceil(WORKGROUP).max(1);
-        let (gb, gf) = (groups(res.n_bodies), groups(res.n_faces));
-        let gg = groups(layout::grid_buckets(res.n_bodies));
+        let n = res.n_bodies;
+        let out = (|| {
+            let candidates = loop {
+                self.record(&res, |pass, pipes| {
+                    for (name, g) in [
+                        ("grid_clear", groups(layout::grid_buckets(n))),
+                        ("grid_insert", groups(n)),
+                        ("pair_count", groups(n)),
+                        ("scan_counts", 1),
+                    ] {
+                        pass.set_pipeline(&pipes[kernel(name)]);
+                        pass.dispatch_workgroups(g, 1, 1);
+                    }
+                });
+                let candidates = self.control_words(&res)?[7] as usize;
+                if candidates <= res.cap {
+                    break candidates;
+                }
+                self.grow(&mut res, candidates)?;
+            };
+            let copies = [(B_PAIRS, B_PAIRS_PREV), (B_HIST, B_HIST_PREV)];
+            self.record_after(&res, &copies, |pass, pipes| {
+                let gc = groups(candidates);
+                for (name, g) in [
+                    ("pair_fill", groups(n)),
+                    ("pair_near", gc),
+                    ("scan_keep", 1),
+                    ("pair_compact", gc),
+                    ("pairs_commit", 1),
+                    ("adj_clear", groups(n + 1)),
+                    ("adj_count", gc),
+                    ("scan_adj", 1),
+                    ("adj_fill", gc),
+                    ("adj_sort", groups(n)),
+                    ("rebuild_finish", groups(n)),
+                ] {
+                    pass.set_pipeline(&pipes[kernel(name)]);
+                    pass.dispatch_workgroups(g, 1, 1);
+                }
+                // The rest of the step (its drift and pose are done).
+                for name in &STEP[2..] {
+                    let g = if *name == "contact_pairs" {
+                        gc
+                    } else {
+                        step_groups(&res, name)
+                    };
+                    pass.set_pipeline(&pipes[kernel(name)]);
+                    pass.dispatch_workgroups(g, 1, 1);
+                }
+            });
+            res.n_pairs = self.control_words(&res)?[8] as usize;
+            Ok(())
+        })();
+        self.res = Some(res);
+        out
+    }
+
+    /// Runs `steps` steps on the device and folds the result into `world`.
+    fn run(&mut self, world: &mut World, steps: u64) -> Result<(), DemError> {
+        {
+            let res = self.res.as_ref().ok_or_else(|| {
+                DemError::Unsupported("GPU backend: no device state (internal)".into())
+            })?;
+            self.queue.write_buffer(
+                res.control(),
+                0,
+                &control_block(res, world.state.rebuild_pending),
+            );
+        }
         let step0 = world.state.step;
         let mut rebuilds = 0u64;
         // Steps in batches; after each, the control block alone is read: a latched step is
-        // either a rebuild the device can do (no candidates: finish the step, go on) or a
+        // either a rebuild (the device does it, finishes the step and goes on) or a
         // refusal.
         loop {
-            let done = u64::from(layout::Reader(&self.download(&[&res.control])?[0]).u32(0));
+            let res = self.res.as_ref().ok_or_else(|| {
+                DemError::Unsupported("GPU backend: no device state (internal)".into())
+            })?;
+            let done = u64::from(self.control_words(res)?[0]);
             let left = steps - done.min(steps);
             if left == 0 {
                 break;
             }
             self.record(res, |pass, pipes| {
                 for _ in 0..left.min(STEPS_PER_SUBMIT) {
-                    for (p, n) in pipes[..4].iter().zip([gb, gf, gb, 1]) {
-                        pass.set_pipeline(p);
-                        pass.dispatch_workgroups(n, 1, 1);
+                    for name in STEP {
+                        pass.set_pipeline(&pipes[kernel(name)]);
+                        pass.dispatch_workgroups(step_groups(res, name), 1, 1);
                     }
                 }
             });
-            let c = self.download(&[&res.control])?;
-            let r = layout::Reader(&c[0]);
-            let (latch_step, why, bad) = (r.u32(4), r.u32(8), r.u32(16));
+            let c = self.control_words(res)?;
+            let (latch_step, why, bad) = (c[1], c[2], c[4]);
             if latch_step == layout::NONE {
                 continue;
             }
@@ -611,6 +874,19 @@ impl GpuBackend {
                     body: bad as usize,
                     step: at,
                 });
+            }
+            if why & 32 != 0 {
+                return Err(DemError::Unsupported(format!(
+                    "step {at}: body pair {} has more than {} feature contacts, more than \
+                     the GPU backend keeps per pair; the world is left at step {step0}",
+                    c[11],
+                    layout::MAX_CONTACTS
+                )));
+            }
+            if why & 16 == 0 {
+                self.rebuild()?;
+                rebuilds += 1;
+                continue;
             }
             let mut reasons = Vec::new();
             if why & 1 != 0 {
@@ -622,35 +898,6 @@ impl GpuBackend {
             if why & 2 != 0 {
                 reasons.push("a body left the domain");
             }
-            if why & 16 == 0 {
-                // The broad phase on the device: how many candidates would the rebuild
-                // find?
-                self.record(res, |pass, pipes| {
-                    for (p, n) in pipes[4..7].iter().zip([gg, gb, gb]) {
-                        pass.set_pipeline(p);
-                        pass.dispatch_workgroups(n, 1, 1);
-                    }
-                });
-                let c = self.download(&[&res.control])?;
-                let candidates = layout::Reader(&c[0]).u32(28);
-                if candidates == 0 {
-                    // A new Verlet reference is the whole rebuild; then the rest of the step.
-                    self.record(res, |pass, pipes| {
-                        for (p, n) in pipes[7..8].iter().chain(&pipes[1..4]).zip([gb, gf, gb, 1]) {
-                            pass.set_pipeline(p);
-                            pass.dispatch_workgroups(n, 1, 1);
-                        }
-                    });
-                    rebuilds += 1;
-                    continue;
-                }
-                return Err(DemError::Unsupported(format!(
-                    "step {at} needs a broad-phase rebuild ({}) that finds {candidates} \
-                     candidate pairs: body-body contacts on the GPU backend: not yet; the \
-                     world is left at step {step0}",
-                    reasons.join("; ")
-                )));
-            }
             reasons.push("the Verlet check is within round-off of half the skin");
             return Err(DemError::Unsupported(format!(
                 "step {at} needs the CPU ({}), which the GPU backend does not do yet; the \
@@ -658,15 +905,27 @@ impl GpuBackend {
                 reasons.join("; ")
             )));
         }
-        let bufs = [&res.control, &res.bodies, &res.springs, &res.face_out];
+        let res = self.res.as_ref().ok_or_else(|| {
+            DemError::Unsupported("GPU backend: no device state (internal)".into())
+        })?;
+        let bufs = [
+            res.control(),
+            res.bodies(),
+            res.springs(),
+            res.face_out(),
+            &res.buffers[B_PAIRS],
+            &res.buffers[B_HIST],
+        ];
         let down = self.download(&bufs)?;
         let r = layout::Reader(&down[0]);
         let (done, pending, left) = (r.u32(0), r.u32(12) != 0, r.u32(24));
-        if u64::from(done) != steps {
+        let (n_pairs, penetrations) = (r.u32(32) as usize, r.u32(40));
+        if u64::from(done) != steps || n_pairs > res.cap {
             return Err(DemError::Unsupported(format!(
-                "GPU backend: {done} of {steps} steps ran (internal)"
+                "GPU backend: {done} of {steps} steps ran, {n_pairs} pairs (internal)"
             )));
         }
+        let pairs = layout::read_pairs(&down[4], &down[5], n_pairs);
         // Fold the result into the world (nothing above changed it).
         let n_faces = res.n_faces;
         let mut bond_update = None;
@@ -696,7 +955,7 @@ impl GpuBackend {
             for &f in &broken {
                 let at = f as u64 * layout::FACE_OUT_BYTES as u64 + 144;
                 self.queue
-                    .write_buffer(&res.face_out, at, &layout::BROKE_BEFORE.to_le_bytes());
+                    .write_buffer(res.face_out(), at, &layout::BROKE_BEFORE.to_le_bytes());
             }
             let mut next = bonds.clone();
             next.apply_evaluated_state(springs, &broken, totals)?;
@@ -717,7 +976,32 @@ impl GpuBackend {
         st.rebuild_pending = pending;
         st.events.rebuilds += rebuilds;
         st.events.left_domain += u64::from(left);
+        st.events.core_penetrations += u64::from(penetrations);
+        st.pairs = pairs;
         Ok(())
+    }
+}
+
+/// The control block as an advance starts it: nothing latched, the pair count and
+/// capacity, `pending` the world's pending rebuild.
+fn control_block(res: &Resources, pending: bool) -> Vec<u8> {
+    let mut control = [0u32; layout::CONTROL_WORDS];
+    control[1] = layout::NONE;
+    control[3] = u32::from(pending);
+    control[4] = layout::NONE;
+    control[8] = res.n_pairs as u32;
+    control[9] = res.cap as u32;
+    control[11] = layout::NONE;
+    control.iter().flat_map(|w| w.to_le_bytes()).collect()
+}
+
+/// Workgroups of step kernel `name`.
+fn step_groups(res: &Resources, name: &str) -> u32 {
+    match name {
+        "bond_faces" => groups(res.n_faces),
+        "contact_pairs" => groups(res.n_pairs),
+        "finish_step" => 1,
+        _ => groups(res.n_bodies),
     }
 }
 
@@ -765,9 +1049,9 @@ mod tests {
     use super::layout;
     use super::wgsl_check::validated;
 
-    /// CPU-only: the step shader (the f64 bond law + the step kernels) parses and
-    /// validates with naga, has the four entry points the backend dispatches, and every
-    /// struct has the size `layout.rs` packs.
+    /// CPU-only: the step shader (the f64 bond and contact laws + `step.wgsl` +
+    /// `contact.wgsl`) parses and validates with naga, has the entry points the backend
+    /// dispatches, and every struct has the size `layout.rs` packs.
     #[test]
     fn shader_validates_and_matches_layouts() {
         let src = super::step_shader_source();
@@ -777,6 +1061,8 @@ mod tests {
         assert_eq!(shader.struct_size("Face"), layout::FACE_BYTES);
         assert_eq!(shader.struct_size("SpringState"), layout::SPRING_BYTES);
         assert_eq!(shader.struct_size("FaceOut"), layout::FACE_OUT_BYTES);
+        assert_eq!(shader.struct_size("PairOut"), layout::PAIR_OUT_BYTES);
+        assert_eq!(shader.struct_size("Hist"), layout::HIST_BYTES);
         let entries: Vec<&str> = shader
             .module
             .entry_points

@@ -17,6 +17,9 @@ struct Params {
     _pad0: u32,
     cell_size: f64,         // 2 r_max + skin (m), the CPU's `sphere_pairs` cell
     local_damping: f64,     // Cundall's alpha (0: off)
+    contact: ContactLaw,    // the body-body contact law (`contact.wgsl`)
+    n_excluded: u32,        // excluded pairs (sorted, in `topo` from excluded_at)
+    excluded_at: u32,
 }
 
 struct Body {
@@ -28,7 +31,7 @@ struct Body {
     f: vec4<f64>,           // force of the last evaluation (N)
     t: vec4<f64>,           // torque of the last evaluation (N m)
     w: vec4<f64>,           // world angular velocity (rad/s)
-    xr: vec4<f64>,          // position at the last rebuild (m)
+    xr: vec4<f64>,          // position at the last rebuild (m), w: dilation radius (m)
     qr: vec4<f64>,          // orientation at the last rebuild
 }
 
@@ -61,12 +64,17 @@ const C_BAD_BODY: u32 = 4u;     // first body with a non-finite state
 const C_HALTED: u32 = 5u;       // the latched step is over: later steps do nothing
 const C_LEFT: u32 = 6u;         // bodies deactivated for leaving the domain
 const C_CANDIDATES: u32 = 7u;   // sphere pairs the device broad phase found
+const C_NPAIRS: u32 = 8u;       // body pairs in the candidate list
+const C_CAP: u32 = 9u;          // pair capacity of the buffers
+const C_PENETRATIONS: u32 = 10u; // contacts with interpenetrating cores, since the upload
+const C_OVERFLOW_PAIR: u32 = 11u; // first pair with more than MAX_CONTACTS contacts
 
 const WHY_REBUILD: u32 = 1u;    // a core point may have moved more than half the skin
 const WHY_DOMAIN: u32 = 2u;     // a body left the domain (deactivated; a rebuild follows)
 const WHY_NONFINITE: u32 = 4u;  // a body's state is not finite
 const WHY_PENDING: u32 = 8u;    // a face broke in the step before
 const WHY_AMBIGUOUS: u32 = 16u; // the Verlet check within round-off of half the skin
+const WHY_OVERFLOW: u32 = 32u;  // a pair has more feature contacts than the device keeps
 
 @group(0) @binding(0) var<storage, read> params: Params;
 @group(0) @binding(1) var<storage, read_write> bodies: array<Body>;
@@ -76,10 +84,24 @@ const WHY_AMBIGUOUS: u32 = 16u; // the Verlet check within round-off of half the
 // Per body, its faces in face order (CSR): words 0..=n the starts (offset by n + 1),
 // then `face << 1 | side` (side 0: the body is the face's a).
 @group(0) @binding(5) var<storage, read> incidence: array<u32>;
-@group(0) @binding(6) var<storage, read_write> control: array<atomic<u32>, 8>;
+@group(0) @binding(6) var<storage, read_write> control: array<atomic<u32>, 16>;
 // The broad phase's cell lists: words 0..=grid_mask the heads of the hash buckets, then
 // one `next` word per body (NONE ends a list).
 @group(0) @binding(7) var<storage, read_write> grid: array<atomic<u32>>;
+// Contacts (`contact.wgsl`): per body (shape header, posed base), the shapes' topology,
+// the excluded pairs; the shapes' body-frame geometry; the posed cores; the pair list
+// (i, j, history length, 0) and the one before the last rebuild; per-pair forces; the
+// histories (MAX_CONTACTS slots per pair) and the ones before the last rebuild; the
+// rebuild's and the gather's scratch.
+@group(0) @binding(8) var<storage, read> topo: array<u32>;
+@group(0) @binding(9) var<storage, read> geo: array<vec4<f64>>;
+@group(0) @binding(10) var<storage, read_write> posed: array<vec4<f64>>;
+@group(0) @binding(11) var<storage, read_write> pairs: array<vec4<u32>>;
+@group(0) @binding(12) var<storage, read> pairs_prev: array<vec4<u32>>;
+@group(0) @binding(13) var<storage, read_write> pair_out: array<PairOut>;
+@group(0) @binding(14) var<storage, read_write> hist: array<Hist>;
+@group(0) @binding(15) var<storage, read> hist_prev: array<Hist>;
+@group(0) @binding(16) var<storage, read_write> scratch: array<atomic<u32>>;
 
 // ---- quaternions and the integrator (glam's formulas, `integrate.rs` line for line) ----
 
@@ -360,8 +382,8 @@ fn bond_faces(@builtin(global_invocation_id) gid: vec3<u32>) {
     face_out[f] = out;
 }
 
-// Per body: its bond forces gathered in face order (the CPU's sequential face-order sum,
-// no float atomics), the second half kick and ω.
+// Per body: its contact forces in pair order, then its bond forces added in face order
+// (the CPU's sequential sums, no float atomics), the second half kick and ω.
 @compute @workgroup_size(64)
 fn gather_kick(@builtin(global_invocation_id) gid: vec3<u32>) {
     let i = gid.x;
@@ -369,8 +391,9 @@ fn gather_kick(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let n = params.n_bodies;
-    var fs = vec3<f64>(0.0);
-    var ts = vec3<f64>(0.0);
+    let contact = contact_sum(i);
+    var fs = contact[0];
+    var ts = contact[1];
     for (var k = incidence[i]; k < incidence[i + 1u]; k += 1u) {
         let code = incidence[n + 1u + k];
         let o = face_out[code >> 1u];
@@ -416,11 +439,10 @@ fn finish_step() {
 }
 
 // ---- the broad phase of a rebuild: cell lists by hash, then the sphere pairs ----
-// The host runs these when a step latched for a rebuild (and nothing else): the
-// candidates are the CPU's `sphere_pairs` (|c_i - c_j| < r_i + r_j + skin, i < j, both
-// active, cells of 2 r_max + skin) less the bonded pairs; their count decides: none, and
-// the rebuild is only a new Verlet reference (`rebuild_finish`); any, and the step needs
-// the narrow phase, which the GPU backend does not have yet.
+// The host runs these when a step latched for a rebuild (and nothing else), then the
+// pair-list kernels of `contact.wgsl` (`pair_count` onwards): the candidates are the CPU's
+// `sphere_pairs` (|c_i - c_j| < r_i + r_j + skin, i < j, both active, cells of
+// 2 r_max + skin) less the excluded and bonded pairs.
 
 fn cell_of(x: vec3<f64>) -> vec3<i32> {
     return vec3<i32>(floor(x / params.cell_size));
@@ -474,43 +496,8 @@ fn bonded(i: u32, j: u32) -> bool {
     return false;
 }
 
-@compute @workgroup_size(64)
-fn grid_count(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
-    if (!in_grid(i)) {
-        return;
-    }
-    let b = bodies[i];
-    let ci = cell_of(b.x.xyz);
-    let skin = 2.0 * params.half_skin;
-    var found = 0u;
-    for (var dx = -1; dx <= 1; dx += 1) {
-        for (var dy = -1; dy <= 1; dy += 1) {
-            for (var dz = -1; dz <= 1; dz += 1) {
-                let key = ci + vec3<i32>(dx, dy, dz);
-                var j = atomicLoad(&grid[bucket(key)]);
-                while (j != NONE) {
-                    let o = bodies[j];
-                    // A bucket holds every cell hashed to it: count j only in its own cell.
-                    if (j > i && all(cell_of(o.x.xyz) == key)) {
-                        let reach = b.l.w + o.l.w + skin;
-                        let d = b.x.xyz - o.x.xyz;
-                        if (dot(d, d) < reach * reach && !bonded(i, j)) {
-                            found += 1u;
-                        }
-                    }
-                    j = atomicLoad(&grid[params.grid_mask + 1u + j]);
-                }
-            }
-        }
-    }
-    if (found > 0u) {
-        atomicAdd(&control[C_CANDIDATES], found);
-    }
-}
-
-// A rebuild with no candidates: the new Verlet reference; the latch, halt and pending
-// rebuild cleared, so the host can finish the step.
+// The end of a rebuild: the new Verlet reference; the latch, halt and pending rebuild
+// cleared, so the host can finish the step.
 @compute @workgroup_size(64)
 fn rebuild_finish(@builtin(global_invocation_id) gid: vec3<u32>) {
     let i = gid.x;
@@ -524,7 +511,7 @@ fn rebuild_finish(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     var b = bodies[i];
-    b.xr = vec4<f64>(b.x.xyz, 0.0);
+    b.xr = vec4<f64>(b.x.xyz, b.xr.w);
     b.qr = b.q;
     bodies[i] = b;
 }
