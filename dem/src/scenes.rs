@@ -28,6 +28,28 @@ fn stable(mut cfg: DemConfig, walls: &[WallSpec], bodies: &[BodyInit]) -> Result
     World::new(cfg, walls, bodies.to_vec())
 }
 
+/// The corners of the 6 tetrahedra of the Kuhn triangulation of the cube of side `cube_m`
+/// at `o` (each from `o` to the opposite corner, one axis at a time).
+pub fn kuhn_tetrahedra(o: DVec3, cube_m: f64) -> [[DVec3; 4]; 6] {
+    let perms = [
+        [0, 1, 2],
+        [0, 2, 1],
+        [1, 0, 2],
+        [1, 2, 0],
+        [2, 0, 1],
+        [2, 1, 0],
+    ];
+    perms.map(|p| {
+        let mut c = [o; 4];
+        let mut cur = DVec3::ZERO;
+        for (s, &axis) in p.iter().enumerate() {
+            cur[axis] = cube_m;
+            c[s + 1] = o + cur;
+        }
+        c
+    })
+}
+
 /// A dense bed of loose (unbonded) tetrahedral elements: `n³` cubes of side `cube_m`,
 /// each cut into the 6 tetrahedra of its Kuhn triangulation, so the dilated elements tile
 /// the box with face-to-face contact everywhere (the contact count of a settled bed or
@@ -42,26 +64,11 @@ fn stable(mut cfg: DemConfig, walls: &[WallSpec], bodies: &[BodyInit]) -> Result
 pub fn tetrahedra_bed(n: usize, cube_m: f64) -> Result<World, DemError> {
     let r = 5e-4;
     let mut bodies = Vec::with_capacity(6 * n * n * n);
-    let perms = [
-        [0, 1, 2],
-        [0, 2, 1],
-        [1, 0, 2],
-        [1, 2, 0],
-        [2, 0, 1],
-        [2, 1, 0],
-    ];
     for i in 0..n {
         for j in 0..n {
             for k in 0..n {
                 let o = DVec3::new(i as f64, j as f64, k as f64) * cube_m;
-                for p in perms {
-                    let mut c = [DVec3::ZERO; 4];
-                    let mut cur = DVec3::ZERO;
-                    c[0] = o;
-                    for (s, &axis) in p.iter().enumerate() {
-                        cur[axis] = cube_m;
-                        c[s + 1] = o + cur;
-                    }
+                for c in kuhn_tetrahedra(o, cube_m) {
                     let mut body = BodyInit::tetrahedron(c, r, 2700.0)?;
                     body.dilation_radius_m = r * (1.0 + 1e-4);
                     bodies.push(body);

@@ -380,6 +380,52 @@ fn colliding_bodies_match_the_cpu() {
     assert!(!on_cpu.state().pairs.pairs.contains(&[0, 1]));
 }
 
+/// Face-to-face contacts on the device: the six tetrahedra of a 1 cm cube's Kuhn
+/// triangulation (`scenes::tetrahedra_bed`'s tiling, dilated by r (1 + 1e-4), so every
+/// shared face already touches), driven towards the cube's centre at 0.5 m/s and spun, in
+/// free space: many contacts per pair (vertex-face and edge-edge; 39 at once on the CPU),
+/// compressed, sliding, then thrown apart within 50 steps; 150 steps sampled every 5, the
+/// tolerances of `colliding_bodies_match_the_cpu` (measured: positions bit-identical,
+/// velocities 6e-17 m/s, springs 6e-22 m).
+#[test]
+fn a_cube_of_tetrahedra_matches_the_cpu() {
+    let Some(mut gpu) = gpu() else { return };
+    let side = 0.01;
+    let centre = DVec3::splat(0.5 * side);
+    let bodies: Vec<krossa_dem::BodyInit> = krossa_dem::scenes::kuhn_tetrahedra(DVec3::ZERO, side)
+        .into_iter()
+        .enumerate()
+        .map(|(k, c)| {
+            let mut body = krossa_dem::BodyInit::tetrahedron(c, R_D, RHO).unwrap();
+            body.dilation_radius_m = R_D * (1.0 + 1e-4);
+            body.velocity_m_s = (centre - body.center_of_mass_m).normalize() * 0.5;
+            body.angular_velocity_rad_s = DVec3::new(10.0 * k as f64, -20.0, 5.0);
+            body
+        })
+        .collect();
+    let mut cfg = config(1e-7, DVec3::ZERO);
+    cfg.allow_unstable_time_step = true;
+    let probe = World::new(cfg.clone(), vec![], bodies.clone()).unwrap();
+    cfg.time_step_s = probe.stable_time_step().unwrap();
+    cfg.allow_unstable_time_step = false;
+    let start = World::new(cfg, vec![], bodies).unwrap();
+    let (most, xi_max, worst, on_cpu, _) = contact_parity(&mut gpu, &start, 30, 5, [1e-10, 1e-7]);
+    let per_pair = on_cpu
+        .state()
+        .pairs
+        .ranges
+        .iter()
+        .map(|r| r[1])
+        .max()
+        .unwrap_or(0);
+    eprintln!(
+        "cube of tetrahedra: contacts {most:?} (at most {per_pair} in one pair at the end), \
+         largest spring {xi_max:.2e} m, {worst:?}"
+    );
+    assert!(most[0] >= 12, "face-to-face contacts: {most:?}");
+    assert!(xi_max > 0.0, "sliding");
+}
+
 /// A bonded rock struck by a free body: the two-tet rock of `bonded_pair` (Table 1 bond
 /// law) hit on element 1 by a 1 cm icosahedral rock at 8 m/s (obliquely): bond and
 /// contact forces in the same steps, 6000 steps sampled every 1000, the tolerances of
