@@ -200,8 +200,7 @@ fn bonded_rocks_match_the_cpu() {
 /// A bond that breaks: the GPU takes the steps up to and including the break exactly as
 /// the CPU does (same step, same broken face, the rebuild pending), then the rebuild
 /// that follows (the two halves are a candidate pair now, kept while they are within the
-/// skin) and 2000 more steps of the halves flying apart, matching the CPU; and a world
-/// with walls is refused with `Unsupported`, naming them, the world left as it was.
+/// skin) and 2000 more steps of the halves flying apart, matching the CPU.
 #[test]
 fn a_break_is_stepped_and_the_halves_become_a_pair() {
     let Some(mut gpu) = gpu() else { return };
@@ -244,39 +243,20 @@ fn a_break_is_stepped_and_the_halves_become_a_pair() {
     // and forces are compared.)
     let d = body_differences(&w, &g);
     assert!(d[0] < 1e-12 && d[1] < 1e-9 && d[4] < 1e-7, "{d:?}");
-
-    // Walls: refused up front, the world unchanged.
-    let mut walled = World::new(
-        config(1e-7, DVec3::ZERO),
-        vec![
-            krossa_dem::WallSpec::Box {
-                name: "box".into(),
-                min_m: DVec3::splat(-0.1),
-                max_m: DVec3::splat(0.1),
-                open_top: false,
-                motion: krossa_dem::WallMotion::Fixed,
-                wear_coefficient_per_pa: 0.0,
-            }
-            .build()
-            .unwrap(),
-        ],
-        vec![],
-    )
-    .unwrap();
-    let before = walled.state().clone();
-    let err = gpu.advance(&mut walled, 1).unwrap_err();
-    assert!(
-        matches!(&err, DemError::Unsupported(m) if m.contains("walls on the GPU backend")),
-        "{err}"
-    );
-    assert!(*walled.state() == before);
 }
 
 /// The contact histories of two worlds: the same pairs, the same feature keys per pair
 /// (so the same contacts), tangential springs within 1e-6 of the largest (or 1e-15 m);
 /// returns the largest spring difference (m).
 fn assert_pairs_match(cpu: &World, gpu: &World) -> f64 {
-    let (pc, pg) = (&cpu.state().pairs, &gpu.state().pairs);
+    assert_histories_match(&cpu.state().pairs, &gpu.state().pairs)
+}
+
+/// [`assert_pairs_match`] for one pair list (body pairs or wall pairs).
+fn assert_histories_match(
+    pc: &krossa_contact::PairHistory<[u32; 2]>,
+    pg: &krossa_contact::PairHistory<[u32; 2]>,
+) -> f64 {
     assert_eq!(pc.pairs, pg.pairs, "pair lists");
     let xi_max = pc
         .entries
@@ -301,19 +281,20 @@ fn assert_pairs_match(cpu: &World, gpu: &World) -> f64 {
 
 /// Steps `start` on both backends in advances of `every` steps, `samples` times; at each
 /// sample the bodies within `tol` = [position (m), velocity (m/s)], the contact counts
-/// equal, and the pair lists and histories as in [`assert_pairs_match`]. Returns the
-/// largest contact count, the samples with contacts, the largest tangential spring, the
-/// largest differences and the end states.
+/// equal, the pair lists and histories as in [`assert_pairs_match`], and the walls as in
+/// [`assert_walls_match`] (a wall sample taken on both). Returns the largest contact
+/// count, the samples with contacts, the largest tangential spring, the largest
+/// differences (position, velocity, spring, wall sample relative) and the end states.
 fn contact_parity(
     gpu: &mut GpuBackend,
     start: &World,
     samples: usize,
     every: u64,
     tol: [f64; 2],
-) -> ([usize; 2], f64, [f64; 3], World, World) {
+) -> ([usize; 2], f64, [f64; 4], World, World) {
     let mut cpu = CpuBackend::new(1).unwrap();
     let (mut on_cpu, mut on_gpu) = (start.clone(), start.clone());
-    let (mut most, mut worst) = ([0usize; 2], [0.0f64; 3]);
+    let (mut most, mut worst) = ([0usize; 2], [0.0f64; 4]);
     let mut xi_max = 0.0f64;
     for _ in 0..samples {
         cpu.advance(&mut on_cpu, every).unwrap();
@@ -339,7 +320,13 @@ fn contact_parity(
         for e in &sc.pairs.entries {
             xi_max = xi_max.max(e.tangential.length());
         }
-        worst = [worst[0].max(d[0]), worst[1].max(d[1]), worst[2].max(xi)];
+        let (walls, _) = assert_walls_match(&mut on_cpu, &mut on_gpu, 1e-6);
+        worst = [
+            worst[0].max(d[0]),
+            worst[1].max(d[1]),
+            worst[2].max(xi),
+            worst[3].max(walls),
+        ];
     }
     (most, xi_max, worst, on_cpu, on_gpu)
 }
@@ -943,4 +930,118 @@ fn local_damping_matches_the_cpu() {
         sc.bonds.as_ref().unwrap().totals(),
         sg.bonds.as_ref().unwrap().totals()
     );
+}
+
+/// The largest difference of two vector series relative to the largest value of the
+/// first (0 when both are zero).
+fn relative_difference(a: &[DVec3], b: &[DVec3]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    let big = a.iter().map(|v| v.length()).fold(0.0, f64::max);
+    let d = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (*x - *y).length())
+        .fold(0.0, f64::max);
+    if d == 0.0 { 0.0 } else { d / big.max(1e-300) }
+}
+
+/// The wall state of two worlds after the same steps: the same wall pairs, candidate
+/// triangles and feature keys, wall springs as in [`assert_pairs_match`]; then one wall
+/// sample taken on both (`take_wall_samples`, which also closes the peak-pressure
+/// interval, and `take_triangle_forces`): per wall the mean force and moment, per
+/// triangle the mean force, the wear work, normal-force sums and peak pressures, each
+/// within `rel` of the largest of its kind. Returns the largest relative difference and
+/// the CPU's sample.
+fn assert_walls_match(
+    cpu: &mut World,
+    gpu: &mut World,
+    rel: f64,
+) -> (f64, Vec<krossa_dem::WallLoad>) {
+    let (sc, sg) = (cpu.state(), gpu.state());
+    assert_histories_match(&sc.wall_pairs, &sg.wall_pairs);
+    assert_eq!(sc.wall_pair_triangle_ranges, sg.wall_pair_triangle_ranges);
+    assert_eq!(sc.wall_pair_triangles, sg.wall_pair_triangles);
+    assert_eq!(
+        sc.wall_reference, sg.wall_reference,
+        "walls at the last rebuild"
+    );
+    assert_eq!(
+        (sc.wall_sample_steps, sc.triangle_steps),
+        (sg.wall_sample_steps, sg.triangle_steps)
+    );
+    let scalars = |w: &World| -> Vec<DVec3> {
+        w.wall_wear()
+            .iter()
+            .flat_map(|r| {
+                r.work_j
+                    .iter()
+                    .zip(&r.normal_force_sum_n)
+                    .map(|(a, b)| DVec3::new(*a, *b, 0.0))
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    };
+    let mut worst = relative_difference(&scalars(cpu), &scalars(gpu));
+    let (lc, lg) = (cpu.take_wall_samples(), gpu.take_wall_samples());
+    let (lc, lg) = (lc.unwrap_or_default(), lg.unwrap_or_default());
+    let forces = |l: &[krossa_dem::WallLoad]| l.iter().map(|x| x.force_n).collect::<Vec<_>>();
+    let moments = |l: &[krossa_dem::WallLoad]| l.iter().map(|x| x.moment_nm).collect::<Vec<_>>();
+    worst = worst
+        .max(relative_difference(&forces(&lc), &forces(&lg)))
+        .max(relative_difference(&moments(&lc), &moments(&lg)));
+    let peaks = |w: &World| -> Vec<DVec3> {
+        w.wall_wear()
+            .iter()
+            .flat_map(|r| r.peak_pressure_pa.iter().map(|p| DVec3::new(*p, 0.0, 0.0)))
+            .collect()
+    };
+    worst = worst.max(relative_difference(&peaks(cpu), &peaks(gpu)));
+    let (tc, tg) = (cpu.take_triangle_forces(), gpu.take_triangle_forces());
+    worst = worst.max(relative_difference(&tc.concat(), &tg.concat()));
+    assert!(worst <= rel, "wall samples differ by {worst:e} (relative)");
+    (worst, lc)
+}
+
+/// A bed dropped into a box: `scenes::hull_bed(2, 1 cm)` (eight stretched icosahedral
+/// rocks on a lattice in a closed box, under gravity) thrown at the floor at 2 m/s,
+/// sideways and spun, 8000 steps (dt = dt_c = 6.3e-7 s, 5 ms) sampled every 400: the
+/// rocks strike the floor and the side walls, slide, rebound (e = 0.5) and strike again,
+/// across 41 rebuilds. (Settling takes ~0.1 s, 160,000 steps: too long for this file's
+/// budget; the impacts and sliding contacts are what the device must get right.)
+/// Compared at every sample: step, events (rebuilds, core penetrations), contact counts
+/// (body and wall), body and wall pair lists with their feature keys and candidate
+/// triangles, the wall reference; positions within 1e-10 m, velocities within 1e-7 m/s;
+/// springs within 1e-6 of the largest; the wall sample (mean force and moment of the box
+/// over the interval, triangle forces, wear work, peak pressures) within 1e-6 relative.
+/// Both backends do the same f64 arithmetic in the same order; FMA contraction on the
+/// device rounds apart at 1e-16, which each stiff impact (Hertz at 76 GPa, contact times
+/// of ~200 steps) multiplies: measured on lavapipe, positions 2.9e-14 m, velocities
+/// 8e-11 m/s, springs 4e-19 m, wall samples 4e-10 relative. Over this interval the
+/// impacts do not make the comparison chaotic: no statistical comparison is needed.
+#[test]
+fn a_bed_dropped_into_a_box_matches_the_cpu() {
+    let Some(mut gpu) = gpu() else { return };
+    let mut start = krossa_dem::scenes::hull_bed(2, 0.01, 7).unwrap();
+    // Thrown at the floor (the lattice is up to 0.5 mm above it), sideways and spun.
+    for i in 0..start.bodies().len() {
+        let k = i as f64;
+        start.set_velocity(
+            i,
+            DVec3::new(0.3 * (k - 3.5), 0.2, -2.0),
+            DVec3::new(20.0, -10.0 * k, 5.0),
+        );
+    }
+    let r0 = start.state().events.rebuilds;
+    let (most, xi_max, worst, on_cpu, _) = contact_parity(&mut gpu, &start, 20, 400, [1e-10, 1e-7]);
+    let rebuilds = on_cpu.state().events.rebuilds - r0;
+    let walls_touching = on_cpu.contact_counts().1;
+    eprintln!(
+        "bed in a box: at most {} body contacts, {walls_touching} wall contacts at the end, \
+         largest spring {xi_max:.2e} m, {rebuilds} rebuilds, |dx| {:.2e} m, |dv| {:.2e} m/s, \
+         |dxi| {:.2e} m, wall samples {:.2e} relative",
+        most[0], worst[0], worst[1], worst[2], worst[3]
+    );
+    assert!(rebuilds >= 2, "rebuilds: {rebuilds}");
+    let work: f64 = on_cpu.wall_wear()[0].work_j.iter().sum();
+    assert!(work > 0.0, "the rocks slide on the box: wear work {work}");
 }

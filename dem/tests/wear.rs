@@ -284,3 +284,36 @@ fn bad_wear_coefficient_is_named() {
         .to_string();
     assert!(err.contains("wear_coefficient_per_pa"), "{err}");
 }
+
+/// Regression: every wall pair reads its own tangential springs. The CPU's reduction
+/// gave each wall pair of a 128-pair chunk the history range of the chunk's start, so a
+/// second sliding body read (and, with the same feature key, continued) the first one's
+/// springs. Two blocks slide on the plate (μ = 0.5) in different directions, 0.8 m apart;
+/// block 0 alone does exactly what it does beside block 1, and block 1's springs point
+/// along its own slip.
+#[test]
+fn wall_springs_belong_to_their_own_pair() {
+    let at = DVec3::new(0.4, -0.4, 0.0);
+    let mut alone = block_on_plate(WallMotion::Fixed, 0.5, at, DVec3::new(0.3, 0.0, 0.0));
+    let mut beside = alone.clone();
+    let half = DVec3::new(0.02, 0.02, 0.01);
+    let mut other = box_body(half, DVec3::new(-0.4, 0.4, half.z + R + 2e-6), RHO, R);
+    other.velocity_m_s = DVec3::new(0.0, -0.3, 0.0);
+    beside.add_bodies(vec![other]).unwrap();
+    let mut cpu = CpuBackend::new(1).unwrap();
+    cpu.advance(&mut alone, 3000).unwrap();
+    cpu.advance(&mut beside, 3000).unwrap();
+    assert_eq!(alone.bodies().position[0], beside.bodies().position[0]);
+    assert_eq!(alone.bodies().velocity[0], beside.bodies().velocity[0]);
+    let (a, b) = (&alone.state().wall_pairs, &beside.state().wall_pairs);
+    assert_eq!(a.history(0), b.history(0));
+    let springs = b.history(1);
+    assert!(!springs.is_empty(), "block 1 rests on the plate");
+    for e in springs {
+        let xi = e.tangential;
+        assert!(
+            xi.y > 0.0 && xi.y.abs() > 1e3 * xi.x.abs(),
+            "block 1 slides along -y: {xi}"
+        );
+    }
+}

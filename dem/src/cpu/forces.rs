@@ -354,6 +354,8 @@ pub(super) fn compute_forces(
     let wear_dt = if closes_step { dt } else { 0.0 };
     for ch in wchunks {
         let mut tf = ch.triangle_forces.iter().zip(&ch.triangle_wear);
+        // Each pair's histories start where the pair before it in the chunk ended.
+        let mut start = entries.len() as u32;
         for (f, len) in ch.forces.iter().zip(&ch.lens) {
             let [i, w] = st.wall_pairs.pairs[p];
             if *len > 0 {
@@ -373,7 +375,8 @@ pub(super) fn compute_forces(
                     }
                 }
             }
-            ranges.push([entries.len() as u32, *len]);
+            ranges.push([start, *len]);
+            start += len;
             p += 1;
         }
         entries.extend_from_slice(&ch.history);

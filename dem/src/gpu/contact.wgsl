@@ -498,6 +498,31 @@ struct Hist {
 
 var<private> old_hist: array<Hist, MAX_CONTACTS>;
 
+// `resolve_pair`'s per-pair scales of the found contacts under `law` for reduced mass
+// m_eff: the damping per unit stiffness (from the summed normal stiffness), sqrt(kappa).
+fn pair_scales(law: ContactLaw, m_eff: f64) -> vec2<f64> {
+    var k_pair: f64 = 0.0;
+    for (var k = 0u; k < n_found; k += 1u) {
+        k_pair += hertz_normal(found[k].overlap, found[k].r_star, law.effective_modulus).y;
+    }
+    return vec2<f64>(
+        damping_coefficient(law.damping_ratio, m_eff, 1.0, k_pair),
+        sqrt(law.tangential_ratio),
+    );
+}
+
+// The tangential spring of feature `key` among the first n_old of `old_hist` (`lookup`:
+// zero for a new contact).
+fn old_spring(n_old: u32, key: vec2<u32>) -> vec3<f64> {
+    var xi = vec3<f64>(0.0);
+    for (var m = 0u; m < n_old; m += 1u) {
+        if (all(old_hist[m].key == key)) {
+            xi = old_hist[m].tangential;
+        }
+    }
+    return xi;
+}
+
 @compute @workgroup_size(64)
 fn contact_pairs(@builtin(global_invocation_id) gid: vec3<u32>) {
     let p = gid.x;
@@ -524,22 +549,13 @@ fn contact_pairs(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     var out = PairOut(vec4<f64>(0.0), vec4<f64>(0.0), vec4<f64>(0.0));
     let law = params.contact;
-    var k_pair: f64 = 0.0;
-    for (var k = 0u; k < n_found; k += 1u) {
-        k_pair += hertz_normal(found[k].overlap, found[k].r_star, law.effective_modulus).y;
-    }
-    let m_eff = a.x.w * b.x.w / (a.x.w + b.x.w);
-    let per_k = damping_coefficient(law.damping_ratio, m_eff, 1.0, k_pair);
-    let sqrt_kappa = sqrt(law.tangential_ratio);
+    let scales = pair_scales(law, a.x.w * b.x.w / (a.x.w + b.x.w));
+    let per_k = scales.x;
+    let sqrt_kappa = scales.y;
     var penetrations = 0u;
     for (var k = 0u; k < n_found; k += 1u) {
         let c = found[k];
-        var xi = vec3<f64>(0.0);
-        for (var m = 0u; m < n_old; m += 1u) {
-            if (all(old_hist[m].key == c.key)) {
-                xi = old_hist[m].tangential;
-            }
-        }
+        let xi = old_spring(n_old, c.key);
         let rv = velocity_at(b.x.xyz, b.v.xyz, b.w.xyz, c.point)
             - velocity_at(a.x.xyz, a.v.xyz, a.w.xyz, c.point);
         let kin = ContactKinematics(c.overlap, c.r_star, c.normal, rv);
@@ -757,17 +773,7 @@ fn pair_compact(@builtin(global_invocation_id) gid: vec3<u32>) {
     let i = sload(s_cand() + 2u * c);
     let j = sload(s_cand() + 2u * c + 1u);
     let n_old = atomicLoad(&control[C_NPAIRS]);
-    var lo = 0u;
-    var hi = n_old;
-    while (lo < hi) {
-        let mid = (lo + hi) / 2u;
-        let q = pairs_prev[mid];
-        if (q.x < i || (q.x == i && q.y < j)) {
-            lo = mid + 1u;
-        } else {
-            hi = mid;
-        }
-    }
+    let lo = prev_lower_bound(false, n_old, i, j);
     var n = 0u;
     if (lo < n_old && pairs_prev[lo].x == i && pairs_prev[lo].y == j) {
         n = min(pairs_prev[lo].z, MAX_CONTACTS);
@@ -776,6 +782,30 @@ fn pair_compact(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
     }
     pairs[at] = vec4<u32>(i, j, n, 0u);
+}
+
+// Pair k of the list before the last rebuild: the body pairs, or the wall pairs (`wall`).
+fn prev_pair(wall: bool, k: u32) -> vec4<u32> {
+    if (wall) {
+        return wpairs_prev[k];
+    }
+    return pairs_prev[k];
+}
+
+// The first of the n (sorted) pairs before the last rebuild not below (i, j).
+fn prev_lower_bound(wall: bool, n: u32, i: u32, j: u32) -> u32 {
+    var lo = 0u;
+    var hi = n;
+    while (lo < hi) {
+        let mid = (lo + hi) / 2u;
+        let q = prev_pair(wall, mid);
+        if (q.x < i || (q.x == i && q.y < j)) {
+            lo = mid + 1u;
+        } else {
+            hi = mid;
+        }
+    }
+    return lo;
 }
 
 @compute @workgroup_size(1)
@@ -842,15 +872,25 @@ fn adj_sort(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
         sstore(base + m, v);
     }
+    sstore(s_first() + i, first_pair_of(false, n_pairs, i));
+}
+
+// The first of the n (sorted) current pairs whose first body is not below i: the body
+// pairs, or the wall pairs (`wall`).
+fn first_pair_of(wall: bool, n: u32, i: u32) -> u32 {
     var lo = 0u;
-    var hi = n_pairs;
+    var hi = n;
     while (lo < hi) {
         let mid = (lo + hi) / 2u;
-        if (pairs[mid].x < i) {
+        var first = pairs[mid].x;
+        if (wall) {
+            first = wpairs[mid].x;
+        }
+        if (first < i) {
             lo = mid + 1u;
         } else {
             hi = mid;
         }
     }
-    sstore(s_first() + i, lo);
+    return lo;
 }

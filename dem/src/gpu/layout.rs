@@ -4,7 +4,7 @@
 //! in `gpu/mod.rs`) checks every size here against the shader's own layouter.
 
 use glam::{DQuat, DVec3};
-use krossa_contact::{HistoryEntry, PairHistory, Pose, PosedBuffer};
+use krossa_contact::{HistoryEntry, PairHistory, Pose, PosedBuffer, PosedWall, max_displacement};
 use krossa_fracture::{BondSet, OnsetMode, SpringPhase, SpringState};
 
 use crate::World;
@@ -18,9 +18,9 @@ pub(super) const SPRING_BYTES: usize = 64;
 /// Bytes of one `FaceOut`.
 pub(super) const FACE_OUT_BYTES: usize = 160;
 /// Bytes of `Params`.
-pub(super) const PARAMS_BYTES: usize = 320;
+pub(super) const PARAMS_BYTES: usize = 384;
 /// Words of the control block.
-pub(super) const CONTROL_WORDS: usize = 16;
+pub(super) const CONTROL_WORDS: usize = 20;
 /// Bytes of one pair of the pair list (`vec4<u32>`: i, j, history length, 0).
 pub(super) const PAIR_BYTES: usize = 16;
 /// Bytes of one `PairOut`.
@@ -97,8 +97,14 @@ pub(super) fn grid_buckets(n: usize) -> usize {
 
 /// `Params`: the bond law (a zero law without bonds), gravity, domain, dt, half skin,
 /// counts, the broad phase's hash mask and cell (the CPU's: 2 r_max + skin, r_max over
-/// the active bodies' bounding radii).
-pub(super) fn params(world: &World, n_faces: u32, excluded_at: u32) -> Vec<u8> {
+/// the active bodies' bounding radii), the body and wall contact laws, the wall count and
+/// the wall table's stride (vec4s per step).
+pub(super) fn params(
+    world: &World,
+    n_faces: u32,
+    excluded_at: u32,
+    table_stride: usize,
+) -> Vec<u8> {
     let mut w = Bytes::default();
     let law = world
         .state
@@ -131,6 +137,11 @@ pub(super) fn params(world: &World, n_faces: u32, excluded_at: u32) -> Vec<u8> {
     }
     w.u32(world.state.excluded.len() as u32);
     w.u32(excluded_at);
+    for x in world.wall_law.to_wgsl_f64() {
+        w.f64(x);
+    }
+    w.u32(world.walls.len() as u32);
+    w.u32(table_stride as u32);
     w.pad_to(PARAMS_BYTES);
     w.0
 }
@@ -376,18 +387,34 @@ pub(super) fn pair_list(
         for x in [i, j, h.len() as u32, 0] {
             pw.u32(x);
         }
-        for (k, e) in h.iter().enumerate() {
-            let mut w = Bytes::default();
-            w.vec4(e.tangential, 0.0);
-            w.0.truncate(24);
-            w.u32(e.key as u32);
-            w.u32((e.key >> 32) as u32);
-            let at = (p * MAX_CONTACTS + k) * HIST_BYTES;
-            hw.0[at..at + HIST_BYTES].copy_from_slice(&w.0);
-        }
+        write_hist(&mut hw, p, h);
     }
     pw.pad_to(cap * PAIR_BYTES);
     Ok((pw.0, hw.0))
+}
+
+/// Writes the histories `h` of pair slot `p` into the `hist` array `hw`.
+fn write_hist(hw: &mut Bytes, p: usize, h: &[HistoryEntry]) {
+    for (k, e) in h.iter().enumerate() {
+        let mut w = Bytes::default();
+        w.vec4(e.tangential, 0.0);
+        w.0.truncate(24);
+        w.u32(e.key as u32);
+        w.u32((e.key >> 32) as u32);
+        let at = (p * MAX_CONTACTS + k) * HIST_BYTES;
+        hw.0[at..at + HIST_BYTES].copy_from_slice(&w.0);
+    }
+}
+
+/// Appends the `len` histories of pair slot `p` of the `hist` array read back.
+fn read_hist(rh: &Reader<'_>, p: usize, len: usize, out: &mut Vec<HistoryEntry>) {
+    for k in 0..len {
+        let at = (p * MAX_CONTACTS + k) * HIST_BYTES;
+        out.push(HistoryEntry {
+            key: u64::from(rh.u32(at + 24)) | u64::from(rh.u32(at + 28)) << 32,
+            tangential: rh.vec3(at),
+        });
+    }
 }
 
 /// The pair list and histories read back (`n` pairs).
@@ -403,21 +430,15 @@ pub(super) fn read_pairs(pairs: &[u8], hist: &[u8], n: usize) -> PairHistory<[u3
         out.pairs.push([rp.u32(at), rp.u32(at + 4)]);
         let len = rp.u32(at + 8);
         out.ranges.push([out.entries.len() as u32, len]);
-        for k in 0..len as usize {
-            let at = (p * MAX_CONTACTS + k) * HIST_BYTES;
-            out.entries.push(HistoryEntry {
-                key: u64::from(rh.u32(at + 24)) | u64::from(rh.u32(at + 28)) << 32,
-                tangential: rh.vec3(at),
-            });
-        }
+        read_hist(&rh, p, len as usize, &mut out.entries);
     }
     out
 }
 
 /// Words of the rebuild's and the gather's scratch for `n` bodies and `cap` pairs (the
-/// regions of `contact.wgsl`).
+/// regions of `contact.wgsl`, then the wall rebuild's two per-body counts of `wall.wgsl`).
 pub(super) fn scratch_words(n: usize, cap: usize) -> usize {
-    4 * n + 4 + 4 * cap
+    6 * n + 6 + 4 * cap
 }
 
 /// The springs read back.
@@ -474,4 +495,229 @@ pub(super) fn read_face_out(bytes: &[u8], n_faces: usize) -> Vec<FaceRecord> {
             }
         })
         .collect()
+}
+
+/// `WOUT_STRIDE` of `wall.wgsl`: vec4s of `wout` per wall pair.
+pub(super) const WOUT_VEC4S: usize = 35;
+/// Words of a wall's header in `wall_topo`.
+const WALL_HEADER_WORDS: usize = 16;
+/// f64 words per wall (load, sample sums) at the start of `wacc`.
+const WALL_ACC_WORDS: usize = 12;
+/// f64 words per triangle in `wacc` (force sum, normal-force sum, wear work).
+const TRIANGLE_ACC_WORDS: usize = 5;
+
+/// The walls for the device: `wall_topo` (per wall its header, triangles, triangle
+/// edges, edges and vertex feature flags, the CPU's own [`krossa_contact::WallMesh`]
+/// arrays), the wall table's stride (vec4s per step) and the f64 words of `wacc`.
+pub(super) struct Walls {
+    pub(super) topo: Vec<u8>,
+    pub(super) stride: usize,
+    pub(super) acc_words: usize,
+}
+
+/// The [`Walls`] of `world`.
+pub(super) fn walls(world: &World) -> Walls {
+    let nw = world.walls.len();
+    let mut topo: Vec<u32> = vec![0; WALL_HEADER_WORDS * nw];
+    let (mut table_at, mut acc_at) = (1usize, WALL_ACC_WORDS * nw);
+    for (w, wall) in world.walls.iter().enumerate() {
+        let m = &wall.mesh;
+        let (nv, nt, ne) = (m.vertices().len(), m.triangles().len(), m.edges().len());
+        let tris_at = topo.len();
+        let tri_edges_at = tris_at + 3 * nt;
+        let edges_at = tri_edges_at + 3 * nt;
+        let vfeat_at = edges_at + 4 * ne;
+        let header = [
+            nv,
+            nt,
+            ne,
+            tris_at,
+            tri_edges_at,
+            edges_at,
+            vfeat_at,
+            table_at,
+            acc_at,
+        ];
+        for (k, x) in header.into_iter().enumerate() {
+            topo[WALL_HEADER_WORDS * w + k] = x as u32;
+        }
+        topo.extend(m.triangles().iter().flatten());
+        topo.extend(m.triangle_edges().iter().flatten());
+        topo.extend(
+            m.edges()
+                .iter()
+                .flat_map(|e| [e.v[0], e.v[1], e.triangles[0], u32::from(e.feature)]),
+        );
+        topo.extend(m.vertex_feature().iter().map(|&f| u32::from(f)));
+        table_at += 3 + nv + 2 * nt + 2 * ne;
+        acc_at += TRIANGLE_ACC_WORDS * nt;
+    }
+    let mut t = Bytes::default();
+    for x in topo {
+        t.u32(x);
+    }
+    Walls {
+        topo: t.0,
+        stride: table_at,
+        acc_words: acc_at,
+    }
+}
+
+/// Appends the wall table's entry for a step at time `t` to `out`: every wall posed by the
+/// CPU's code into `posed`, the largest wall-vertex displacement from `reference` (the
+/// wall term of `moved_since_rebuild`), then per wall its reference point's position
+/// (w: the wall's dilation), velocity and angular velocity, its posed vertices, triangle
+/// normals, triangle bounding spheres (`triangle_pairs`' centroid and radius) and edge
+/// into-vectors.
+pub(super) fn wall_table_step(
+    world: &World,
+    t: f64,
+    reference: &[Vec<DVec3>],
+    posed: &mut [PosedWall],
+    out: &mut Bytes,
+) {
+    for (wall, p) in world.walls.iter().zip(posed.iter_mut()) {
+        wall.pose_at(t, p);
+    }
+    let moved = posed
+        .iter()
+        .zip(reference)
+        .map(|(p, r)| max_displacement(r, &p.vertices))
+        .fold(0.0, f64::max);
+    out.vec4(DVec3::new(moved, 0.0, 0.0), 0.0);
+    for (wall, p) in world.walls.iter().zip(posed.iter()) {
+        let motion = wall.placement(t).motion;
+        out.vec4(motion.position, wall.dilation_radius_m);
+        out.vec4(motion.velocity, 0.0);
+        out.vec4(motion.angular_velocity, 0.0);
+        for v in &p.vertices {
+            out.vec4(*v, 0.0);
+        }
+        for n in &p.normals {
+            out.vec4(*n, 0.0);
+        }
+        for tri in wall.mesh.triangles() {
+            let [a, b, c] = tri.map(|i| p.vertices[i as usize]);
+            let m = (a + b + c) / 3.0;
+            let r = (a - m).length().max((b - m).length()).max((c - m).length());
+            out.vec4(m, r);
+        }
+        for into in &p.edge_into {
+            out.vec4(into[0], 0.0);
+            out.vec4(into[1], 0.0);
+        }
+    }
+}
+
+/// The world's wall-pair list, histories and candidate triangles as the `wpairs`,
+/// `whist` and `wtris` arrays of capacities `cap` pairs and `tri_cap` triangles, or the
+/// first pair the device cannot hold.
+pub(super) fn wall_pair_list(
+    world: &World,
+    cap: usize,
+    tri_cap: usize,
+) -> Result<[Vec<u8>; 3], String> {
+    let st = &world.state;
+    let wp = &st.wall_pairs;
+    let mut pw = Bytes(Vec::with_capacity(cap * PAIR_BYTES));
+    let mut hw = Bytes(vec![0; cap * MAX_CONTACTS * HIST_BYTES]);
+    for (p, &[i, w]) in wp.pairs.iter().enumerate() {
+        let h = wp.history(p);
+        let [start, len] = st.wall_pair_triangle_ranges[p];
+        if h.len() > MAX_CONTACTS || len >= 1 << 24 {
+            return Err(format!(
+                "wall pair (body {i}, wall {w}) has {} contacts and {len} candidate \
+                 triangles; the device keeps at most {MAX_CONTACTS} contacts per pair",
+                h.len()
+            ));
+        }
+        for x in [i, w, h.len() as u32 | len << 8, start] {
+            pw.u32(x);
+        }
+        write_hist(&mut hw, p, h);
+    }
+    pw.pad_to(cap * PAIR_BYTES);
+    let mut tw = Bytes::default();
+    for &t in &st.wall_pair_triangles {
+        tw.u32(t);
+    }
+    tw.pad_to(4 * tri_cap);
+    Ok([pw.0, hw.0, tw.0])
+}
+
+/// The wall-pair list (`n` pairs), its histories and candidate triangles read back
+/// into the world.
+pub(super) fn read_wall_pairs(world: &mut World, bytes: [&[u8]; 3], n: usize) {
+    let (rp, rh, rt) = (Reader(bytes[0]), Reader(bytes[1]), Reader(bytes[2]));
+    let st = &mut world.state;
+    let mut out = PairHistory {
+        pairs: Vec::with_capacity(n),
+        ranges: Vec::with_capacity(n),
+        entries: Vec::new(),
+    };
+    let mut ranges = Vec::with_capacity(n);
+    let mut tris = Vec::new();
+    for p in 0..n {
+        let at = p * PAIR_BYTES;
+        out.pairs.push([rp.u32(at), rp.u32(at + 4)]);
+        let (word, start) = (rp.u32(at + 8), rp.u32(at + 12));
+        let (len, n_tris) = (word & 0xff, word >> 8);
+        out.ranges.push([out.entries.len() as u32, len]);
+        read_hist(&rh, p, len as usize, &mut out.entries);
+        ranges.push([tris.len() as u32, n_tris]);
+        tris.extend((start..start + n_tris).map(|k| rt.u32(4 * k as usize)));
+    }
+    st.wall_pairs = out;
+    st.wall_pair_triangle_ranges = ranges;
+    st.wall_pair_triangles = tris;
+}
+
+/// `wacc` from the world: per wall its last load and sample sums, then per wall and
+/// triangle the force sum, normal-force sum and wear work.
+pub(super) fn wall_acc(world: &World) -> Vec<u8> {
+    let st = &world.state;
+    let mut w = Bytes::default();
+    for (load, sum) in st.wall_loads.iter().zip(&st.wall_sample_sum) {
+        for v in [load.force_n, load.moment_nm, sum.force_n, sum.moment_nm] {
+            for x in v.to_array() {
+                w.f64(x);
+            }
+        }
+    }
+    for (forces, wear) in st.triangle_force_sum.iter().zip(&st.wall_wear) {
+        for (t, f) in forces.iter().enumerate() {
+            for x in [f.x, f.y, f.z, wear.normal_force_sum_n[t], wear.work_j[t]] {
+                w.f64(x);
+            }
+        }
+    }
+    w.0
+}
+
+/// `wacc` read back into the world (the inverse of [`wall_acc`]).
+pub(super) fn read_wall_acc(world: &mut World, bytes: &[u8]) {
+    let r = Reader(bytes);
+    let st = &mut world.state;
+    let mut at = 0usize;
+    let mut next = |len: usize| {
+        at += len;
+        at - len
+    };
+    for (load, sum) in st.wall_loads.iter_mut().zip(st.wall_sample_sum.iter_mut()) {
+        load.force_n = r.vec3(next(24));
+        load.moment_nm = r.vec3(next(24));
+        sum.force_n = r.vec3(next(24));
+        sum.moment_nm = r.vec3(next(24));
+    }
+    for (forces, wear) in st
+        .triangle_force_sum
+        .iter_mut()
+        .zip(st.wall_wear.iter_mut())
+    {
+        for (t, f) in forces.iter_mut().enumerate() {
+            *f = r.vec3(next(24));
+            wear.normal_force_sum_n[t] = r.f64(next(8));
+            wear.work_j[t] = r.f64(next(8));
+        }
+    }
 }

@@ -5,11 +5,15 @@
 //! world's state: the bodies (pose, velocities, mass and inertia, last forces, ω, the
 //! Verlet reference), the face bonds (geometry, springs, per-face outputs, the per-body
 //! incidence in face order), the cores (topology and body-frame geometry of each shape,
-//! the posed cores), the candidate pair list with its contact histories, and a control
-//! block. It uploads when the world's revision is not the one it stamped after its last
-//! [`Backend::advance`], records all the steps of an advance as compute dispatches (six
-//! kernels per step, `step.wgsl` and `contact.wgsl`), and reads back once, at the end of
-//! the advance (bodies, springs, face outputs, pairs and histories, control block).
+//! the posed cores), the candidate pair list with its contact histories, the walls (the
+//! meshes' topology, a per-batch table of their poses, the wall-pair list with its
+//! candidate triangles and histories, per-wall loads, sample sums, triangle forces and
+//! wear), and a control block. It uploads when the world's revision is not the one it
+//! stamped after its last [`Backend::advance`] (the wall sums and wear at every advance:
+//! taking a sample resets them in the world), records all the steps of an advance as
+//! compute dispatches (eight kernels per step, `step.wgsl`, `contact.wgsl`, `wall.wgsl`),
+//! and reads back once, at the end of the advance (bodies, springs, face outputs, pairs
+//! and histories, wall pairs and sums, control block).
 //!
 //! **What runs on the device.** Each step: the half kick, drift and the
 //! Dullweber–Leimkuhler–McLachlan free rotation (`integrate.rs` line for line), ω, the NaN
@@ -25,7 +29,28 @@
 //! `krossa_fracture::node_spring_response` from [`krossa_fracture::law_wgsl_f64`], so each
 //! law has one home); per body the contact forces gathered in pair order, then the bond
 //! forces added in face order, Cundall's local damping where the world has it, the second
-//! half kick and ω (`gather_kick`). The elastic energy, the onset/break totals and the
+//! half kick and ω (`gather_kick`).
+//!
+//! **Walls.** Every [`crate::WallMotion`] (fixed, translating, ramped, rotating,
+//! precessing): the host poses every wall at every step of a batch with the CPU's own
+//! code (`Wall::pose_at`, `Wall::placement`: bit-identical poses, normals, edge vectors
+//! and reference-point motions) and uploads them as a table of at most 32 MiB per batch,
+//! with each step's largest wall-vertex displacement since the last rebuild (the wall term
+//! of the Verlet check: the host knows the rebuild steps, the batch ends at one). On the
+//! device, per wall pair (body, wall) each step: `wall_contacts` (`krossa_contact`'s
+//! `wall_contacts` ported: body vertices against the closest candidate triangle, convex
+//! wall vertices against the core, body edges × convex wall edges with both normal cones;
+//! the CPU's keys and order) and the wall law (`resolve_pair` with the wall's motion,
+//! m* the body's mass), each contact's force, F_n and Archard power F_n |v_slip| kept; per
+//! body the wall forces gathered after its body contacts and before its bonds (the CPU's
+//! order); per wall (`wall_reduce`, one invocation each) its load (force, moment about its
+//! reference point), the sample sums, and per triangle the force, normal-force and wear
+//! work sums, over the wall pairs in list order and their contacts in order, exactly the
+//! CPU's sums. At a rebuild, per body its candidate triangles wall by wall
+//! (`triangle_pairs`' exact test — the CPU's grid only proposes — on all triangles),
+//! counted, prefix-summed, filled, the wall pairs' histories carried over by (body, wall).
+//! [`World::take_wall_samples`], the triangle forces, the wear work, depth and peak
+//! pressures are then the CPU's. The elastic energy, the onset/break totals and the
 //! broken faces are tallied on the device and folded into the world's
 //! [`krossa_fracture::BondSet`] at the read-back; core penetrations are counted there too.
 //!
@@ -48,15 +73,18 @@
 //! [`crate::Events::rebuilds`], at the CPU's steps.
 //!
 //! **What it refuses** ([`DemError::Unsupported`], the world left as it was at the call):
-//! walls (the body-wall narrow phase, the wall-triangle grid and wear are not on the
-//! device); a core of more than 64 vertices; a pair with more than 16 feature contacts
-//! (the history slots per pair; refused at the step it happens, naming the pair); a
+//! a core of more than 64 vertices; a body or wall pair with more than 16 feature
+//! contacts (the history slots per pair; refused at the step it happens, naming the
+//! pair); a
 //! Verlet check within 1e-12 of half the skin (where the two acos may round apart); a
 //! world whose arrays exceed the adapter's binding size (lavapipe: 128 MiB, 419,430 bodies,
-//! 262,144 pairs of history). An adapter with fewer than 17 storage buffers per shader
+//! 262,144 pairs of history). An adapter with fewer than 26 storage buffers per shader
 //! stage is not used ([`DemError::GpuUnavailable`]). So it steps worlds of bonded rocks,
-//! free elements and rigid rocks in free space, with contacts, exactly as the CPU would,
-//! or says why it cannot.
+//! free elements and rigid rocks, with contacts and kinematic walls, exactly as the CPU
+//! would, or says why it cannot. Cost to know: the wall candidate search tests every
+//! triangle per body at a rebuild, and `wall_reduce` is one invocation per wall walking
+//! all wall pairs each step (deterministic, serial per wall): fine for boxes, drums and
+//! platens, slow for a liner of thousands of triangles under thousands of rocks.
 //!
 //! **Precision: f64 on the device** (the adapter must have [`wgpu::Features::SHADER_F64`];
 //! lavapipe has it, and so do data-centre GPUs, the H100 at half its f32 rate). The
@@ -80,10 +108,16 @@
 //! of the CPU over 12,000 steps of oblique impacts, 65 rebuilds, the same pairs, feature
 //! keys and contact counts at every sample.
 //!
+//! Walls (`a_bed_dropped_into_a_box_matches_the_cpu`, lavapipe): eight rocks thrown into a
+//! box, 8000 steps, 41 rebuilds: positions within 3e-14 m, velocities 8e-11 m/s, the same
+//! body and wall pairs, keys and candidate triangles, wall samples, triangle forces, wear
+//! work and peak pressures within 4e-10 relative.
+//!
 //! **Invariant:** no float atomics: every force is summed per body in the CPU's order
-//! (contacts in pair order, then bonds in face order), so a body's force does not depend
-//! on the schedule; the pair list is sorted as the CPU's, whatever order the device
-//! found the candidates in.
+//! (contacts in pair order, wall contacts in wall-pair order, then bonds in face order),
+//! and every wall sum per wall in wall-pair and contact order, so no sum depends on the
+//! schedule; the pair lists are sorted as the CPU's, whatever order the device found the
+//! candidates in.
 //!
 //! **Invariant:** the world is written only by a successful advance, at its end; a refused
 //! or failed advance leaves it as it was at the call.
@@ -104,7 +138,7 @@ use crate::{Backend, DemError, PhaseTimes, World};
 
 /// The kernels of `step.wgsl` and `contact.wgsl`, in source order (the order naga lists
 /// them): dispatched by name through [`kernel`].
-const KERNELS: [&str; 21] = [
+const KERNELS: [&str; 27] = [
     "kick_drift",
     "bond_faces",
     "gather_kick",
@@ -126,18 +160,26 @@ const KERNELS: [&str; 21] = [
     "scan_adj",
     "adj_fill",
     "adj_sort",
+    "wall_contacts",
+    "wall_reduce",
+    "wall_count",
+    "wall_scan",
+    "wall_fill",
+    "wall_commit",
 ];
 /// One step's kernels, in dispatch order.
-const STEP: [&str; 6] = [
+const STEP: [&str; 8] = [
     "kick_drift",
     "pose_cores",
     "contact_pairs",
+    "wall_contacts",
     "bond_faces",
     "gather_kick",
+    "wall_reduce",
     "finish_step",
 ];
 /// Storage buffers of the step's bind group (bindings 0..).
-const BINDINGS: usize = 17;
+const BINDINGS: usize = 26;
 /// Bindings of the buffers whose size follows the pair capacity (11..17: the pair list,
 /// the one before the last rebuild, the per-pair forces, the histories, the ones before
 /// the last rebuild, the rebuild's and the gather's scratch).
@@ -145,10 +187,24 @@ const B_PAIRS: usize = 11;
 const B_PAIRS_PREV: usize = 12;
 const B_HIST: usize = 14;
 const B_HIST_PREV: usize = 15;
+/// Bindings of the walls (`wall.wgsl`): the static topology, the per-batch table of
+/// poses, then the buffers whose size follows the wall-pair capacity (the wall pairs,
+/// the ones before the last rebuild, the candidate triangles, the histories, the ones
+/// before the last rebuild, the per-pair outputs), and the per-wall accumulators.
+const B_WTOPO: usize = 17;
+const B_WTABLE: usize = 18;
+const B_WPAIRS: usize = 19;
+const B_WPAIRS_PREV: usize = 20;
+const B_WTRIS: usize = 21;
+const B_WHIST: usize = 22;
+const B_WHIST_PREV: usize = 23;
+const B_WACC: usize = 25;
 /// Invocations per workgroup of the per-body and per-face kernels.
 const WORKGROUP: u32 = 64;
 /// Steps recorded per command buffer (a submission each).
 const STEPS_PER_SUBMIT: u64 = 256;
+/// The largest wall table of one batch (bytes): fewer steps per batch for large walls.
+const TABLE_BYTES: usize = 32 << 20;
 
 /// The index of kernel `name` in [`KERNELS`].
 fn kernel(name: &str) -> usize {
@@ -163,7 +219,8 @@ fn groups(n: usize) -> u32 {
     (n as u32).div_ceil(WORKGROUP).max(1)
 }
 
-/// The step shader: the f64 bond law and contact law, then the step and contact kernels.
+/// The step shader: the f64 bond law and contact law, then the step, contact and wall
+/// kernels.
 pub fn step_shader_source() -> String {
     let mut s = krossa_fracture::law_wgsl_f64();
     s.push('\n');
@@ -172,6 +229,8 @@ pub fn step_shader_source() -> String {
     s.push_str(include_str!("step.wgsl"));
     s.push('\n');
     s.push_str(include_str!("contact.wgsl"));
+    s.push('\n');
+    s.push_str(include_str!("wall.wgsl"));
     s
 }
 
@@ -213,6 +272,15 @@ struct Resources {
     n_pairs: usize,
     /// The bond totals at the upload (the device counts events since).
     totals_at_upload: BondTotals,
+    /// Walls of the world.
+    n_walls: usize,
+    /// Wall pairs and candidate triangles the wall-pair buffers hold.
+    wall_cap: usize,
+    tri_cap: usize,
+    /// Wall pairs in the device's list (the host's copy of `control[C_NWPAIRS]`).
+    n_wpairs: usize,
+    /// The steps one wall table holds.
+    table_steps: u64,
 }
 
 impl Resources {
@@ -229,6 +297,14 @@ impl Resources {
         &self.buffers[6]
     }
 }
+
+/// The control words of the walls (`wall.wgsl`).
+const C_NWPAIRS: usize = 12;
+const C_NWTRIS: usize = 13;
+const C_TABLE_BASE: usize = 14;
+const C_NEW_WPAIRS: usize = 15;
+const C_NEW_WTRIS: usize = 16;
+const C_OVERFLOW_WPAIR: usize = 17;
 
 impl GpuBackend {
     /// A backend on the first adapter with 64-bit shader floats, preferring a discrete,
@@ -312,8 +388,21 @@ impl GpuBackend {
             count: None,
         };
         // Read-only: params, faces, incidence, topo, geo, the pair list and histories
-        // before the last rebuild.
-        let read_only = [0, 2, 5, 8, 9, B_PAIRS_PREV, B_HIST_PREV];
+        // before the last rebuild, the walls' topology and table, the wall pairs and
+        // histories before the last rebuild.
+        let read_only = [
+            0,
+            2,
+            5,
+            8,
+            9,
+            B_PAIRS_PREV,
+            B_HIST_PREV,
+            B_WTOPO,
+            B_WTABLE,
+            B_WPAIRS_PREV,
+            B_WHIST_PREV,
+        ];
         let entries: Vec<wgpu::BindGroupLayoutEntry> = (0..BINDINGS)
             .map(|b| storage(b as u32, read_only.contains(&b)))
             .collect();
@@ -389,8 +478,19 @@ impl GpuBackend {
                 .map(|_| ())
                 .map_err(|e| DemError::Gpu(format!("{e}")))
         };
-        // The control block as an advance starts it (nothing latched).
+        // The control block as an advance starts it (nothing latched), the walls at the
+        // world's time.
         let bytes = control_block(res, false);
+        let mut table = layout::Bytes::default();
+        let mut posed = vec![krossa_contact::PosedWall::default(); world.walls.len()];
+        layout::wall_table_step(
+            world,
+            world.state.time_s,
+            &world.state.wall_reference,
+            &mut posed,
+            &mut table,
+        );
+        self.queue.write_buffer(&res.buffers[B_WTABLE], 0, &table.0);
         let mut out = Vec::with_capacity(STEP.len());
         for name in STEP {
             let n = step_groups(res, name);
@@ -426,13 +526,6 @@ impl GpuBackend {
     /// still be refused later, see the module docs).
     pub fn unsupported(world: &World) -> Option<String> {
         let st = &world.state;
-        if !world.walls.is_empty() {
-            return Some(format!(
-                "walls on the GPU backend: not yet (this world has {}; the body-wall \
-                 narrow phase and the wall-triangle grid run on the CPU only)",
-                world.walls.len()
-            ));
-        }
         if st.verlet_reference.len() != st.bodies.len()
             || st.verlet_reference_rotation.len() != st.bodies.len()
         {
@@ -585,7 +678,17 @@ impl GpuBackend {
         }
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let params = layout::params(world, n_faces as u32, cores.excluded_at);
+        let walls = layout::walls(world);
+        let n_wpairs = st.wall_pairs.pairs.len();
+        let wall_cap = (2 * n_wpairs).max(64);
+        let tri_cap = (2 * st.wall_pair_triangles.len()).max(64);
+        let wall_lists =
+            layout::wall_pair_list(world, wall_cap, tri_cap).map_err(DemError::Unsupported)?;
+        let table_steps =
+            (TABLE_BYTES / (32 * walls.stride)).clamp(1, STEPS_PER_SUBMIT as usize) as u64;
+        let table_len = table_steps as usize * walls.stride * 32;
+        self.check_binding("wall table", table_len, 32 * walls.stride)?;
+        let params = layout::params(world, n_faces as u32, cores.excluded_at, walls.stride);
         let grid = vec![0u8; 4 * (layout::grid_buckets(b.len()) + b.len())];
         let control = [0u8; 4 * layout::CONTROL_WORDS];
         let mut buffers = vec![
@@ -602,6 +705,11 @@ impl GpuBackend {
             self.buffer("posed", None, 32 * cores.posed_vec4s),
         ];
         buffers.extend(self.pair_buffers(b.len(), cap, Some((&pairs, &hist)))?);
+        buffers.push(self.buffer("wall topo", Some(&walls.topo), 0));
+        buffers.push(self.buffer("wall table", None, table_len));
+        let [wp, wh, wt] = &wall_lists;
+        buffers.extend(self.wall_buffers(wall_cap, tri_cap, Some([wp, wh, wt]))?);
+        buffers.push(self.buffer("wall acc", None, 8 * walls.acc_words));
         let bind_group = self.bind_group(&buffers);
         for (kind, scope) in [("validation", validation), ("out of memory", scope)] {
             if let Some(e) = pollster::block_on(scope.pop()) {
@@ -619,6 +727,11 @@ impl GpuBackend {
             cap,
             n_pairs,
             totals_at_upload: st.bonds.as_ref().map(|s| s.totals()).unwrap_or_default(),
+            n_walls: world.walls.len(),
+            wall_cap,
+            tri_cap,
+            n_wpairs,
+            table_steps,
         };
         // The gather lists of the uploaded pair list.
         self.queue
@@ -668,6 +781,72 @@ impl GpuBackend {
             .map_err(|_| DemError::Unsupported(format!("{cap} candidate pairs")))?;
         self.queue
             .write_buffer(res.control(), 4 * 9, &cap_word.to_le_bytes());
+        Ok(())
+    }
+
+    /// The wall-pair-sized buffers (`wall.wgsl`'s bindings 19..25) for `cap` wall pairs
+    /// and `tri_cap` candidate triangles (pairs, histories and triangles given, or
+    /// zeroed), checked against the binding limits.
+    fn wall_buffers(
+        &self,
+        cap: usize,
+        tri_cap: usize,
+        contents: Option<[&[u8]; 3]>,
+    ) -> Result<[wgpu::Buffer; 6], DemError> {
+        let hist_len = cap * layout::MAX_CONTACTS * layout::HIST_BYTES;
+        let out_len = cap * layout::WOUT_VEC4S * 32;
+        for (name, len, per) in [
+            ("wall-pair histories", hist_len, hist_len / cap.max(1)),
+            ("wall-pair outputs", out_len, layout::WOUT_VEC4S * 32),
+            ("wall candidate triangles", 4 * tri_cap, 4),
+        ] {
+            self.check_binding(name, len, per)?;
+        }
+        let [p, h, t] = contents.map_or([None; 3], |c| c.map(Some));
+        Ok([
+            self.buffer("wall pairs", p, cap * layout::PAIR_BYTES),
+            self.buffer("wall pairs before", None, cap * layout::PAIR_BYTES),
+            self.buffer("wall triangles", t, 4 * tri_cap),
+            self.buffer("wall histories", h, hist_len),
+            self.buffer("wall histories before", None, hist_len),
+            self.buffer("wall out", None, out_len),
+        ])
+    }
+
+    /// Grows the wall-pair-sized buffers of `res` to hold `pairs` wall pairs and `tris`
+    /// candidate triangles, keeping the wall-pair list and its histories.
+    fn grow_walls(&self, res: &mut Resources, pairs: usize, tris: usize) -> Result<(), DemError> {
+        let grown = |need: usize, have: usize| {
+            if need > have {
+                need.max(2 * have)
+            } else {
+                have
+            }
+        };
+        let (cap, tri_cap) = (grown(pairs, res.wall_cap), grown(tris, res.tri_cap));
+        let fresh = self.wall_buffers(cap, tri_cap, None)?;
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("grow walls"),
+            });
+        for (binding, len) in [
+            (B_WPAIRS, res.wall_cap * layout::PAIR_BYTES),
+            (
+                B_WHIST,
+                res.wall_cap * layout::MAX_CONTACTS * layout::HIST_BYTES,
+            ),
+        ] {
+            let dst = &fresh[binding - B_WPAIRS];
+            encoder.copy_buffer_to_buffer(&res.buffers[binding], 0, dst, 0, len as u64);
+        }
+        self.queue.submit([encoder.finish()]);
+        for (k, buf) in fresh.into_iter().enumerate() {
+            res.buffers[B_WPAIRS + k] = buf;
+        }
+        res.bind_group = self.bind_group(&res.buffers);
+        res.wall_cap = cap;
+        res.tri_cap = tri_cap;
         Ok(())
     }
 
@@ -764,10 +943,11 @@ impl GpuBackend {
         Ok(std::array::from_fn(|k| r.u32(4 * k)))
     }
 
-    /// The device's rebuild, after a step latched for one: the candidate pairs (counted,
-    /// the buffers grown if they do not fit, filled in the CPU's order), kept where the
-    /// dilated cores are within the skin, the histories carried over by pair, the gather
-    /// lists, the new Verlet reference; then the rest of the step.
+    /// The device's rebuild, after a step latched for one: the candidate pairs and the
+    /// wall pairs with their candidate triangles (counted, the buffers grown if they do
+    /// not fit, filled in the CPU's order), body pairs kept where the dilated cores are
+    /// within the skin, the histories carried over by pair, the gather lists, the new
+    /// Verlet reference; then the rest of the step.
     fn rebuild(&mut self) -> Result<(), DemError> {
         let mut res = self.res.take().ok_or_else(|| {
             DemError::Unsupported("GPU backend: no device state (internal)".into())
@@ -781,18 +961,31 @@ impl GpuBackend {
                         ("grid_insert", groups(n)),
                         ("pair_count", groups(n)),
                         ("scan_counts", 1),
+                        ("wall_count", groups(n)),
+                        ("wall_scan", 1),
                     ] {
                         pass.set_pipeline(&pipes[kernel(name)]);
                         pass.dispatch_workgroups(g, 1, 1);
                     }
                 });
-                let candidates = self.control_words(&res)?[7] as usize;
-                if candidates <= res.cap {
+                let c = self.control_words(&res)?;
+                let candidates = c[7] as usize;
+                let (wall_pairs, wall_tris) = (c[C_NEW_WPAIRS] as usize, c[C_NEW_WTRIS] as usize);
+                if candidates > res.cap {
+                    self.grow(&mut res, candidates)?;
+                } else if wall_pairs > res.wall_cap || wall_tris > res.tri_cap {
+                    self.grow_walls(&mut res, wall_pairs, wall_tris)?;
+                } else {
+                    res.n_wpairs = wall_pairs;
                     break candidates;
                 }
-                self.grow(&mut res, candidates)?;
             };
-            let copies = [(B_PAIRS, B_PAIRS_PREV), (B_HIST, B_HIST_PREV)];
+            let copies = [
+                (B_PAIRS, B_PAIRS_PREV),
+                (B_HIST, B_HIST_PREV),
+                (B_WPAIRS, B_WPAIRS_PREV),
+                (B_WHIST, B_WHIST_PREV),
+            ];
             self.record_after(&res, &copies, |pass, pipes| {
                 let gc = groups(candidates);
                 for (name, g) in [
@@ -806,6 +999,8 @@ impl GpuBackend {
                     ("scan_adj", 1),
                     ("adj_fill", gc),
                     ("adj_sort", groups(n)),
+                    ("wall_fill", groups(n)),
+                    ("wall_commit", 1),
                     ("rebuild_finish", groups(n)),
                 ] {
                     pass.set_pipeline(&pipes[kernel(name)]);
@@ -840,9 +1035,20 @@ impl GpuBackend {
                 0,
                 &control_block(res, world.state.rebuild_pending),
             );
+            if res.n_walls > 0 {
+                // The sample sums and wear are the world's (a sample taken since the
+                // last advance reset them there).
+                self.queue
+                    .write_buffer(&res.buffers[B_WACC], 0, &layout::wall_acc(world));
+            }
         }
         let step0 = world.state.step;
+        let dt = world.config.time_step_s;
         let mut rebuilds = 0u64;
+        // The walls' vertices at the last rebuild (the wall term of the Verlet check),
+        // and the walls posed by the host for each step's table entry.
+        let mut wall_reference = world.state.wall_reference.clone();
+        let mut posed = vec![krossa_contact::PosedWall::default(); world.walls.len()];
         // Steps in batches; after each, the control block alone is read: a latched step is
         // either a rebuild (the device does it, finishes the step and goes on) or a
         // refusal.
@@ -855,8 +1061,21 @@ impl GpuBackend {
             if left == 0 {
                 break;
             }
+            // The walls at each step of the batch, posed by the CPU's code.
+            let batch = left.min(STEPS_PER_SUBMIT).min(res.table_steps);
+            let mut table = layout::Bytes::default();
+            for k in 0..batch {
+                let t = dt * (step0 + done + k + 1) as f64;
+                layout::wall_table_step(world, t, &wall_reference, &mut posed, &mut table);
+            }
+            self.queue.write_buffer(&res.buffers[B_WTABLE], 0, &table.0);
+            self.queue.write_buffer(
+                res.control(),
+                4 * C_TABLE_BASE as u64,
+                &(done as u32).to_le_bytes(),
+            );
             self.record(res, |pass, pipes| {
-                for _ in 0..left.min(STEPS_PER_SUBMIT) {
+                for _ in 0..batch {
                     for name in STEP {
                         pass.set_pipeline(&pipes[kernel(name)]);
                         pass.dispatch_workgroups(step_groups(res, name), 1, 1);
@@ -883,9 +1102,23 @@ impl GpuBackend {
                     layout::MAX_CONTACTS
                 )));
             }
+            if why & 64 != 0 {
+                return Err(DemError::Unsupported(format!(
+                    "step {at}: wall pair {} has more than {} contacts, more than the GPU \
+                     backend keeps per pair; the world is left at step {step0}",
+                    c[C_OVERFLOW_WPAIR],
+                    layout::MAX_CONTACTS
+                )));
+            }
             if why & 16 == 0 {
                 self.rebuild()?;
                 rebuilds += 1;
+                // The rebuild's wall reference: the walls at the rebuilt step.
+                let t = dt * at as f64;
+                for ((wall, p), r) in world.walls.iter().zip(&mut posed).zip(&mut wall_reference) {
+                    wall.pose_at(t, p);
+                    r.clone_from(&p.vertices);
+                }
                 continue;
             }
             let mut reasons = Vec::new();
@@ -915,12 +1148,21 @@ impl GpuBackend {
             res.face_out(),
             &res.buffers[B_PAIRS],
             &res.buffers[B_HIST],
+            &res.buffers[B_WPAIRS],
+            &res.buffers[B_WHIST],
+            &res.buffers[B_WTRIS],
+            &res.buffers[B_WACC],
         ];
         let down = self.download(&bufs)?;
         let r = layout::Reader(&down[0]);
         let (done, pending, left) = (r.u32(0), r.u32(12) != 0, r.u32(24));
         let (n_pairs, penetrations) = (r.u32(32) as usize, r.u32(40));
-        if u64::from(done) != steps || n_pairs > res.cap {
+        let n_wpairs = r.u32(4 * C_NWPAIRS) as usize;
+        if u64::from(done) != steps
+            || n_pairs > res.cap
+            || n_wpairs > res.wall_cap
+            || r.u32(4 * C_NWTRIS) as usize > res.tri_cap
+        {
             return Err(DemError::Unsupported(format!(
                 "GPU backend: {done} of {steps} steps ran, {n_pairs} pairs (internal)"
             )));
@@ -962,8 +1204,12 @@ impl GpuBackend {
             bond_update = Some((next, broken, energy));
         }
         layout::read_bodies(world, &down[1]);
-        let dt = world.config.time_step_s;
+        if res.n_walls > 0 {
+            layout::read_wall_pairs(world, [&down[6], &down[7], &down[8]], n_wpairs);
+            layout::read_wall_acc(world, &down[9]);
+        }
         let st = &mut world.state;
+        st.wall_reference = wall_reference;
         st.step += steps;
         st.time_s = dt * st.step as f64;
         st.wall_sample_steps += steps;
@@ -992,6 +1238,8 @@ fn control_block(res: &Resources, pending: bool) -> Vec<u8> {
     control[8] = res.n_pairs as u32;
     control[9] = res.cap as u32;
     control[11] = layout::NONE;
+    control[C_NWPAIRS] = res.n_wpairs as u32;
+    control[C_OVERFLOW_WPAIR] = layout::NONE;
     control.iter().flat_map(|w| w.to_le_bytes()).collect()
 }
 
@@ -1000,6 +1248,8 @@ fn step_groups(res: &Resources, name: &str) -> u32 {
     match name {
         "bond_faces" => groups(res.n_faces),
         "contact_pairs" => groups(res.n_pairs),
+        "wall_contacts" => groups(res.n_wpairs),
+        "wall_reduce" => groups(res.n_walls),
         "finish_step" => 1,
         _ => groups(res.n_bodies),
     }

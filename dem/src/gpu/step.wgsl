@@ -20,6 +20,9 @@ struct Params {
     contact: ContactLaw,    // the body-body contact law (`contact.wgsl`)
     n_excluded: u32,        // excluded pairs (sorted, in `topo` from excluded_at)
     excluded_at: u32,
+    wall: ContactLaw,       // the body-wall contact law (`wall.wgsl`)
+    n_walls: u32,
+    table_stride: u32,      // vec4s per step of the wall table (`wall.wgsl`)
 }
 
 struct Body {
@@ -84,7 +87,7 @@ const WHY_OVERFLOW: u32 = 32u;  // a pair has more feature contacts than the dev
 // Per body, its faces in face order (CSR): words 0..=n the starts (offset by n + 1),
 // then `face << 1 | side` (side 0: the body is the face's a).
 @group(0) @binding(5) var<storage, read> incidence: array<u32>;
-@group(0) @binding(6) var<storage, read_write> control: array<atomic<u32>, 16>;
+@group(0) @binding(6) var<storage, read_write> control: array<atomic<u32>, 20>;
 // The broad phase's cell lists: words 0..=grid_mask the heads of the hash buckets, then
 // one `next` word per body (NONE ends a list).
 @group(0) @binding(7) var<storage, read_write> grid: array<atomic<u32>>;
@@ -305,6 +308,12 @@ fn kick_drift(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (d > 0.5 * params.half_skin) {
         d = dx + 2.0 * half_angle(abs(dot(b.qr, b.q))) * rho;
     }
+    // The CPU compares the largest body bound plus the largest wall-vertex displacement
+    // (posed on the host, `wall.wgsl`); max_i(d_i) + w > h iff some d_i + w > h, since
+    // rounding is monotone.
+    if (params.n_walls > 0u) {
+        d = d + wall_moved();
+    }
     if (!(d <= params.half_skin * (1.0 + 1e-12))) {
         latch(WHY_REBUILD);
     } else if (d > params.half_skin * (1.0 - 1e-12)) {
@@ -382,7 +391,8 @@ fn bond_faces(@builtin(global_invocation_id) gid: vec3<u32>) {
     face_out[f] = out;
 }
 
-// Per body: its contact forces in pair order, then its bond forces added in face order
+// Per body: its contact forces in pair order, its wall forces in wall-pair order, then
+// its bond forces added in face order
 // (the CPU's sequential sums, no float atomics), the second half kick and ω.
 @compute @workgroup_size(64)
 fn gather_kick(@builtin(global_invocation_id) gid: vec3<u32>) {
@@ -391,7 +401,8 @@ fn gather_kick(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let n = params.n_bodies;
-    let contact = contact_sum(i);
+    let body_contacts = contact_sum(i);
+    let contact = wall_sum(i, body_contacts[0], body_contacts[1]);
     var fs = contact[0];
     var ts = contact[1];
     for (var k = incidence[i]; k < incidence[i + 1u]; k += 1u) {

@@ -1,0 +1,565 @@
+// Body-wall contacts on the device, in f64: the WGSL twin of `krossa_contact`'s
+// `wall_contacts` and `closest_on_triangle` (`contact/src/wall.rs`), of the exact test
+// of `triangle_pairs` (`contact/src/broad.rs`), and of the wall part of `cpu/forces.rs`
+// (each wall pair through the wall law, the per-body gather in wall-pair order, the
+// per-wall loads, sample sums, triangle forces and Archard wear summed in wall-pair and
+// contact order). Appended to `contact.wgsl` (its narrow-phase helpers, `Found`, `Hist`).
+//
+// The walls' poses are not computed here: the host poses every wall at every step of a
+// batch with the CPU's own code (`Wall::pose_at`, `Wall::placement`) and uploads them as
+// a table (`wall_table`, one entry of `params.table_stride` vec4s per step): the step's
+// wall displacement since the last rebuild, then per wall its reference point's motion,
+// posed vertices, triangle normals, triangle bounding spheres and edge into-vectors.
+
+// Control words of the walls (after those of `step.wgsl`).
+const C_NWPAIRS: u32 = 12u;       // (body, wall) pairs in the wall-pair list
+const C_NWTRIS: u32 = 13u;        // candidate triangles of those pairs
+const C_TABLE_BASE: u32 = 14u;    // the device step of the table's first entry
+const C_NEW_WPAIRS: u32 = 15u;    // the rebuild's wall pairs (counted)
+const C_NEW_WTRIS: u32 = 16u;     // the rebuild's candidate triangles (counted)
+const C_OVERFLOW_WPAIR: u32 = 17u; // first wall pair with more than MAX_CONTACTS contacts
+
+const WHY_WALL_OVERFLOW: u32 = 64u; // a wall pair has more contacts than the device keeps
+
+// vec4s of `wout` per wall pair: force on the wall, moment on the body, moment on the
+// wall, then per contact (force on the wall, F_n) and (F_n |v_slip|, triangle, 0, 0).
+const WOUT_STRIDE: u32 = 35u;
+
+// Per wall, a header of 16 words (nv, nt, ne, tris_at, tri_edges_at, edges_at, vfeat_at,
+// table_at, acc_at), then its triangles (3 vertex ids), triangle edges (3 edge ids),
+// edges (v0, v1, first triangle, feature) and vertex feature flags.
+@group(0) @binding(17) var<storage, read> wall_topo: array<u32>;
+@group(0) @binding(18) var<storage, read> wall_table: array<vec4<f64>>;
+// The wall-pair list (body, wall, history length | triangle count << 8, first
+// triangle), sorted by (body, wall), and the one before the last rebuild.
+@group(0) @binding(19) var<storage, read_write> wpairs: array<vec4<u32>>;
+@group(0) @binding(20) var<storage, read> wpairs_prev: array<vec4<u32>>;
+@group(0) @binding(21) var<storage, read_write> wtris: array<u32>;
+@group(0) @binding(22) var<storage, read_write> whist: array<Hist>;
+@group(0) @binding(23) var<storage, read> whist_prev: array<Hist>;
+@group(0) @binding(24) var<storage, read_write> wout: array<vec4<f64>>;
+// Per wall 12 words (its load: force, moment; its sample sums: force, moment), then per
+// triangle 5 (force sum xyz, normal-force sum, wear work) from the wall's acc_at.
+@group(0) @binding(25) var<storage, read_write> wacc: array<f64>;
+
+struct Wall {
+    nv: u32,
+    nt: u32,
+    ne: u32,
+    tris_at: u32,
+    tri_edges_at: u32,
+    edges_at: u32,
+    vfeat_at: u32,
+    table_at: u32,
+    acc_at: u32,
+}
+
+fn wall_of(w: u32) -> Wall {
+    let h = 16u * w;
+    return Wall(
+        wall_topo[h], wall_topo[h + 1u], wall_topo[h + 2u], wall_topo[h + 3u],
+        wall_topo[h + 4u], wall_topo[h + 5u], wall_topo[h + 6u], wall_topo[h + 7u],
+        wall_topo[h + 8u],
+    );
+}
+
+// The first vec4 of the table entry of the step being taken.
+fn step_base() -> u32 {
+    return (atomicLoad(&control[C_STEP]) - atomicLoad(&control[C_TABLE_BASE]))
+        * params.table_stride;
+}
+
+// The largest wall-vertex displacement since the last rebuild (`moved_since_rebuild`).
+fn wall_moved() -> f64 {
+    return wall_table[step_base()].x;
+}
+
+fn wvtx(wl: Wall, sb: u32, v: u32) -> vec3<f64> {
+    return wall_table[sb + wl.table_at + 3u + v].xyz;
+}
+fn wnrm(wl: Wall, sb: u32, t: u32) -> vec3<f64> {
+    return wall_table[sb + wl.table_at + 3u + wl.nv + t].xyz;
+}
+fn wsphere(wl: Wall, sb: u32, t: u32) -> vec4<f64> {
+    return wall_table[sb + wl.table_at + 3u + wl.nv + wl.nt + t];
+}
+fn winto(wl: Wall, sb: u32, e: u32, k: u32) -> vec3<f64> {
+    return wall_table[sb + wl.table_at + 3u + wl.nv + 2u * wl.nt + 2u * e + k].xyz;
+}
+fn wtri(wl: Wall, t: u32) -> vec3<u32> {
+    let a = wl.tris_at + 3u * t;
+    return vec3<u32>(wall_topo[a], wall_topo[a + 1u], wall_topo[a + 2u]);
+}
+fn wtri_edge(wl: Wall, t: u32, k: u32) -> u32 {
+    return wall_topo[wl.tri_edges_at + 3u * t + k];
+}
+fn wedge(wl: Wall, e: u32) -> vec4<u32> {
+    let a = wl.edges_at + 4u * e;
+    return vec4<u32>(wall_topo[a], wall_topo[a + 1u], wall_topo[a + 2u], wall_topo[a + 3u]);
+}
+fn wvfeat(wl: Wall, v: u32) -> bool {
+    return wall_topo[wl.vfeat_at + v] != 0u;
+}
+
+struct TriClosest {
+    q: vec3<f64>,
+    feat: u32,     // 0 face, 8 + k edge k, 16 + k corner k
+}
+
+// `closest_on_triangle` (Ericson 5.1.5), branch for branch.
+fn closest_on_triangle(p: vec3<f64>, a: vec3<f64>, b: vec3<f64>, c: vec3<f64>) -> TriClosest {
+    let ab = b - a;
+    let ac = c - a;
+    let ap = p - a;
+    let d1 = dot(ab, ap);
+    let d2 = dot(ac, ap);
+    if (d1 <= 0.0 && d2 <= 0.0) {
+        return TriClosest(a, 16u);
+    }
+    let bp = p - b;
+    let d3 = dot(ab, bp);
+    let d4 = dot(ac, bp);
+    if (d3 >= 0.0 && d4 <= d3) {
+        return TriClosest(b, 17u);
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) {
+        let v = d1 / (d1 - d3);
+        return TriClosest(a + ab * v, 8u);
+    }
+    let cp = p - c;
+    let d5 = dot(ab, cp);
+    let d6 = dot(ac, cp);
+    if (d6 >= 0.0 && d5 <= d6) {
+        return TriClosest(c, 18u);
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) {
+        let w = d2 / (d2 - d6);
+        return TriClosest(a + ac * w, 10u);
+    }
+    let va = d3 * d6 - d5 * d4;
+    if (va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0) {
+        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return TriClosest(b + (c - b) * w, 9u);
+    }
+    let denom = 1.0 / (va + vb + vc);
+    let v = vb * denom;
+    let w = vc * denom;
+    return TriClosest(a + ab * v + ac * w, 0u);
+}
+
+// The smallest feature vertex (edges: feature edge) of the candidate triangles above
+// `last` (`first`: any), NONE when none is left: the CPU's sorted, deduplicated id list
+// walked in order without an array.
+fn next_wall_feature(wl: Wall, t0: u32, nt: u32, edges: bool, first: bool, last: u32) -> u32 {
+    var next = NONE;
+    for (var k = 0u; k < nt; k += 1u) {
+        let t = wtris[t0 + k];
+        let tri = wtri(wl, t);
+        for (var m = 0u; m < 3u; m += 1u) {
+            var id = tri[m];
+            var feature = wvfeat(wl, id);
+            if (edges) {
+                id = wtri_edge(wl, t, m);
+                feature = wedge(wl, id).w != 0u;
+            }
+            if (feature && (first || id > last) && id < next) {
+                next = id;
+            }
+        }
+    }
+    return next;
+}
+
+var<private> found_tri: array<u32, MAX_CONTACTS>;
+
+fn push_wall(key: vec2<u32>, point: vec3<f64>, normal: vec3<f64>, distance: f64,
+             overlap: f64, r_star: f64, tri: u32) {
+    if (n_found < MAX_CONTACTS) {
+        found_tri[n_found] = tri;
+    }
+    push_contact(key, point, normal, distance, overlap, r_star);
+}
+
+// `wall_contacts`: the contacts of core c (dilation r_a) with the candidate triangles
+// wtris[t0 .. t0 + nt] of wall wl (dilation r_w), posed at table entry sb.
+fn wall_narrow(c: Core, r_a: f64, wl: Wall, sb: u32, t0: u32, nt: u32, r_w: f64) {
+    n_found = 0u;
+    overflow = false;
+    let range = r_a + r_w;
+    var centre = vec3<f64>(0.0);
+    for (var k = 0u; k < c.nv; k += 1u) {
+        centre += vtx(c, k);
+    }
+    centre = centre / f64(max(c.nv, 1u));
+    var radius: f64 = 0.0;
+    for (var k = 0u; k < c.nv; k += 1u) {
+        radius = max(radius, length(vtx(c, k) - centre));
+    }
+    // Body vertices: the closest point over all candidate triangles.
+    for (var i = 0u; i < c.nv; i += 1u) {
+        feat_a[i] = NONE;
+        let p = vtx(c, i);
+        var have = false;
+        var bd: f64 = 0.0;
+        var bq = vec3<f64>(0.0);
+        var bt = 0u;
+        var bf = 0u;
+        for (var k = 0u; k < nt; k += 1u) {
+            let t = wtris[t0 + k];
+            let tri = wtri(wl, t);
+            let a = wvtx(wl, sb, tri.x);
+            let s = dot(wnrm(wl, sb, t), p - a);
+            if (abs(s) >= range) {
+                continue;
+            }
+            let cl = closest_on_triangle(p, a, wvtx(wl, sb, tri.y), wvtx(wl, sb, tri.z));
+            let dq = p - cl.q;
+            let d2 = dot(dq, dq);
+            if (!have || d2 < bd) {
+                have = true;
+                bd = d2;
+                bq = cl.q;
+                bt = t;
+                bf = cl.feat;
+            }
+        }
+        if (!have) {
+            continue;
+        }
+        let d = sqrt(bd);
+        if (d >= range || d <= 0.0) {
+            continue;
+        }
+        if (bf >= 16u) {
+            feat_a[i] = wtri(wl, bt)[bf - 16u];
+        }
+        let normal = (bq - p) / d;
+        let overlap = range - d;
+        push_wall(feature_key(0u, i, 0u), p + normal * (r_a - 0.5 * overlap), normal, d,
+                  overlap, vertex_r_star(r_a, r_w), bt);
+        if (overflow) {
+            return;
+        }
+    }
+    // Convex wall vertices against the core, in ascending order.
+    var first = true;
+    var v = NONE;
+    loop {
+        v = next_wall_feature(wl, t0, nt, false, first, v);
+        first = false;
+        if (v == NONE) {
+            break;
+        }
+        let p = wvtx(wl, sb, v);
+        if (length(p - centre) >= radius + range) {
+            continue;
+        }
+        let cl = closest_on(c, p, range);
+        if (!cl.found) {
+            continue;
+        }
+        if ((cl.feature & 0xc0000000u) == F_VERTEX && feat_a[cl.feature & 0x3fffffffu] == v) {
+            continue;
+        }
+        var tri_of = wtris[t0];
+        for (var k = 0u; k < nt; k += 1u) {
+            let t = wtris[t0 + k];
+            if (any(wtri(wl, t) == vec3<u32>(v))) {
+                tri_of = t;
+                break;
+            }
+        }
+        let overlap = range - cl.distance;
+        push_wall(feature_key(1u, v, 0u), cl.point + cl.normal * (r_a - 0.5 * overlap),
+                  cl.normal, cl.distance, overlap, vertex_r_star(r_w, r_a), tri_of);
+        if (overflow) {
+            return;
+        }
+    }
+    // Body edges x convex wall edges (`edge_edge`: interior closest points, both cones).
+    if (next_wall_feature(wl, t0, nt, true, true, 0u) == NONE) {
+        return;
+    }
+    for (var ea = 0u; ea < c.ne; ea += 1u) {
+        let ev = edge_v(c, ea);
+        let p1 = vtx(c, ev.x);
+        let q1 = vtx(c, ev.y);
+        let lo = min(p1, q1) - vec3<f64>(range);
+        let hi = max(p1, q1) + vec3<f64>(range);
+        let d1 = q1 - p1;
+        let a1 = dot(d1, d1);
+        let s = edge_sign(c, ea) * edge_inv_len(c, ea);
+        let fa = edge_faces(c, ea);
+        let ta0 = cross(nrm(c, fa.x), d1) * s;
+        let ta1 = cross(d1, nrm(c, fa.y)) * s;
+        var efirst = true;
+        var e = NONE;
+        loop {
+            e = next_wall_feature(wl, t0, nt, true, efirst, e);
+            efirst = false;
+            if (e == NONE) {
+                break;
+            }
+            let we = wedge(wl, e);
+            let p2 = wvtx(wl, sb, we.x);
+            let q2 = wvtx(wl, sb, we.y);
+            if (any(max(p2, q2) < lo) || any(min(p2, q2) > hi)) {
+                continue;
+            }
+            let d2 = q2 - p2;
+            let seg = segment_interior(p1, d1, a1, p2, d2, dot(d2, d2));
+            if (!seg.ok) {
+                continue;
+            }
+            let diff = seg.qb - seg.pa;
+            let dd = length(diff);
+            if (dd >= range || dd <= 0.0) {
+                continue;
+            }
+            let u = diff / dd;
+            if (dot(ta0, u) > CONE_TOL || dot(ta1, u) > CONE_TOL
+                || dot(winto(wl, sb, e, 0u), -u) > CONE_TOL
+                || dot(winto(wl, sb, e, 1u), -u) > CONE_TOL) {
+                continue;
+            }
+            let overlap = range - dd;
+            push_wall(feature_key(2u, ea, e), seg.pa + u * (r_a - 0.5 * overlap), u, dd,
+                      overlap, 0.25 * (r_a + r_w), we.z);
+            if (overflow) {
+                return;
+            }
+        }
+    }
+}
+
+// ---- each step: the narrow phase and the wall law per wall pair ----
+
+@compute @workgroup_size(64)
+fn wall_contacts(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let p = gid.x;
+    if (p >= atomicLoad(&control[C_NWPAIRS]) || latched()) {
+        return;
+    }
+    let pr = wpairs[p];
+    let i = pr.x;
+    let a = bodies[i];
+    let wl = wall_of(pr.y);
+    let sb = step_base();
+    let n_old = min(pr.z & 0xffu, MAX_CONTACTS);
+    let tri_len = pr.z >> 8u;
+    for (var k = 0u; k < n_old; k += 1u) {
+        old_hist[k] = whist[p * MAX_CONTACTS + k];
+    }
+    n_found = 0u;
+    overflow = false;
+    stop_at_first = false;
+    let m0 = wall_table[sb + wl.table_at];
+    if (a.v.w != 0.0) {
+        wall_narrow(core_of(i), a.xr.w, wl, sb, pr.w, tri_len, m0.w);
+    }
+    if (overflow) {
+        atomicMin(&control[C_OVERFLOW_WPAIR], p);
+        latch(WHY_WALL_OVERFLOW);
+        return;
+    }
+    let law = params.wall;
+    let scales = pair_scales(law, a.x.w);
+    let per_k = scales.x;
+    let sqrt_kappa = scales.y;
+    let w_pos = m0.xyz;
+    let w_vel = wall_table[sb + wl.table_at + 1u].xyz;
+    let w_omega = wall_table[sb + wl.table_at + 2u].xyz;
+    let base = p * WOUT_STRIDE;
+    var force = vec3<f64>(0.0);
+    var moment_a = vec3<f64>(0.0);
+    var moment_w = vec3<f64>(0.0);
+    var penetrations = 0u;
+    for (var k = 0u; k < n_found; k += 1u) {
+        let c = found[k];
+        let xi = old_spring(n_old, c.key);
+        let rv = velocity_at(w_pos, w_vel, w_omega, c.point)
+            - velocity_at(a.x.xyz, a.v.xyz, a.w.xyz, c.point);
+        let kin = ContactKinematics(c.overlap, c.r_star, c.normal, rv);
+        let r = contact_force_scaled(law, kin, per_k, sqrt_kappa, xi, params.dt);
+        whist[p * MAX_CONTACTS + k] = Hist(r.xi, c.key);
+        force += r.force;
+        moment_a += cross(c.point - a.x.xyz, -r.force);
+        moment_w += cross(c.point - w_pos, r.force);
+        // Archard: F_n and F_n |v_slip| (the wall surface relative to the body's).
+        let f_n = max(dot(r.force, c.normal), 0.0);
+        let slip = rv - c.normal * dot(c.normal, rv);
+        wout[base + 3u + 2u * k] = vec4<f64>(r.force, f_n);
+        wout[base + 4u + 2u * k] = vec4<f64>(f_n * length(slip), f64(found_tri[k]), 0.0, 0.0);
+        if (c.core_distance < 0.0) {
+            penetrations += 1u;
+        }
+    }
+    wout[base] = vec4<f64>(force, 0.0);
+    wout[base + 1u] = vec4<f64>(moment_a, 0.0);
+    wout[base + 2u] = vec4<f64>(moment_w, 0.0);
+    wpairs[p] = vec4<u32>(i, pr.y, n_found | (tri_len << 8u), pr.w);
+    if (penetrations > 0u) {
+        atomicAdd(&control[C_PENETRATIONS], penetrations);
+    }
+}
+
+// The wall forces on body i in wall-pair order (added by `gather_kick` after its body
+// contacts, before its bonds: the CPU's order).
+fn wall_sum(i: u32, f: vec3<f64>, t: vec3<f64>) -> array<vec3<f64>, 2> {
+    var fs = f;
+    var ts = t;
+    let n = atomicLoad(&control[C_NWPAIRS]);
+    for (var p = first_pair_of(true, n, i); p < n && wpairs[p].x == i; p += 1u) {
+        if ((wpairs[p].z & 0xffu) == 0u) {
+            continue;
+        }
+        fs -= wout[p * WOUT_STRIDE].xyz;
+        ts += wout[p * WOUT_STRIDE + 1u].xyz;
+    }
+    return array<vec3<f64>, 2>(fs, ts);
+}
+
+// Per wall (one invocation each): its load (force, moment about its reference point),
+// its sample sums, and per triangle the force, normal force and wear work, summed over
+// the wall pairs in list order and their contacts in order, as the CPU's reduction.
+@compute @workgroup_size(64)
+fn wall_reduce(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let w = gid.x;
+    if (w >= params.n_walls || latched()) {
+        return;
+    }
+    let wl = wall_of(w);
+    let n = atomicLoad(&control[C_NWPAIRS]);
+    var force = vec3<f64>(0.0);
+    var moment = vec3<f64>(0.0);
+    for (var p = 0u; p < n; p += 1u) {
+        let pr = wpairs[p];
+        let len = pr.z & 0xffu;
+        if (pr.y != w || len == 0u) {
+            continue;
+        }
+        let base = p * WOUT_STRIDE;
+        force += wout[base].xyz;
+        moment += wout[base + 2u].xyz;
+        for (var k = 0u; k < len; k += 1u) {
+            let c0 = wout[base + 3u + 2u * k];
+            let c1 = wout[base + 4u + 2u * k];
+            let at = wl.acc_at + 5u * u32(c1.y);
+            wacc[at] += c0.x;
+            wacc[at + 1u] += c0.y;
+            wacc[at + 2u] += c0.z;
+            wacc[at + 3u] += c0.w;
+            wacc[at + 4u] += c1.x * params.dt;
+        }
+    }
+    let l = 12u * w;
+    for (var k = 0u; k < 3u; k += 1u) {
+        wacc[l + k] = force[k];
+        wacc[l + 3u + k] = moment[k];
+        wacc[l + 6u + k] += force[k];
+        wacc[l + 9u + k] += moment[k];
+    }
+}
+
+// ---- the rebuild: the wall pairs and their candidate triangles ----
+
+fn s_wall_t() -> u32 { return s_adj() + atomicLoad(&control[C_CAP]); }
+fn s_wall_p() -> u32 { return s_wall_t() + params.n_bodies + 1u; }
+
+// The candidate triangles of body i, wall by wall (`triangle_pairs`' exact test:
+// |c - m_t| < reach + r_t and the triangle within reach, reach = r_i + skin + r_w), and
+// its wall pairs: counted, or written at the body's prefixes (`write`) with the
+// histories of the same pairs in the list before.
+fn wall_candidates(i: u32, write: bool) -> vec2<u32> {
+    let b = bodies[i];
+    let x = b.x.xyz;
+    let sb = step_base();
+    var at_t = 0u;
+    var at_p = 0u;
+    if (write) {
+        at_t = sload(s_wall_t() + i);
+        at_p = sload(s_wall_p() + i);
+    }
+    var n_t = 0u;
+    var n_p = 0u;
+    let n_old = atomicLoad(&control[C_NWPAIRS]);
+    for (var w = 0u; w < params.n_walls; w += 1u) {
+        let wl = wall_of(w);
+        let reach = b.l.w + (2.0 * params.half_skin + wall_table[sb + wl.table_at].w);
+        let start = n_t;
+        for (var t = 0u; t < wl.nt; t += 1u) {
+            let sp = wsphere(wl, sb, t);
+            if (!(length(x - sp.xyz) < reach + sp.w)) {
+                continue;
+            }
+            let tri = wtri(wl, t);
+            let cl = closest_on_triangle(x, wvtx(wl, sb, tri.x), wvtx(wl, sb, tri.y),
+                                         wvtx(wl, sb, tri.z));
+            if (length(cl.q - x) < reach) {
+                if (write) {
+                    wtris[at_t + n_t] = t;
+                }
+                n_t += 1u;
+            }
+        }
+        if (n_t == start) {
+            continue;
+        }
+        if (write) {
+            let lo = prev_lower_bound(true, n_old, i, w);
+            var h = 0u;
+            let slot = at_p + n_p;
+            if (lo < n_old && wpairs_prev[lo].x == i && wpairs_prev[lo].y == w) {
+                h = min(wpairs_prev[lo].z & 0xffu, MAX_CONTACTS);
+                for (var k = 0u; k < h; k += 1u) {
+                    whist[slot * MAX_CONTACTS + k] = whist_prev[lo * MAX_CONTACTS + k];
+                }
+            }
+            wpairs[slot] = vec4<u32>(i, w, h | ((n_t - start) << 8u), at_t + start);
+        }
+        n_p += 1u;
+    }
+    return vec2<u32>(n_t, n_p);
+}
+
+@compute @workgroup_size(64)
+fn wall_count(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i >= params.n_bodies) {
+        return;
+    }
+    var n = vec2<u32>(0u);
+    if (in_grid(i)) {
+        n = wall_candidates(i, false);
+    }
+    sstore(s_wall_t() + i, n.x);
+    sstore(s_wall_p() + i, n.y);
+}
+
+@compute @workgroup_size(256)
+fn wall_scan(@builtin(local_invocation_index) t: u32) {
+    scan_region(s_wall_t(), params.n_bodies, t);
+    workgroupBarrier();
+    scan_region(s_wall_p(), params.n_bodies, t);
+    // Thread 0 wrote both totals itself.
+    if (t == 0u) {
+        atomicStore(&control[C_NEW_WTRIS], sload(s_wall_t() + params.n_bodies));
+        atomicStore(&control[C_NEW_WPAIRS], sload(s_wall_p() + params.n_bodies));
+    }
+}
+
+@compute @workgroup_size(64)
+fn wall_fill(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i < params.n_bodies && in_grid(i)) {
+        _ = wall_candidates(i, true);
+    }
+}
+
+@compute @workgroup_size(1)
+fn wall_commit() {
+    atomicStore(&control[C_NWPAIRS], atomicLoad(&control[C_NEW_WPAIRS]));
+    atomicStore(&control[C_NWTRIS], atomicLoad(&control[C_NEW_WTRIS]));
+}
