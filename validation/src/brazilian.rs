@@ -9,6 +9,16 @@
 //! impact: the first thing the curve shows is the disc's elastic response, and the peak is
 //! the disc's failure, not the spike of a platen striking it at full speed.
 //!
+//! **Platens.** Steel (the DEM's wall material), Coulomb friction `platen_friction` with
+//! the disc (default 0.3, PHYSICS.md's sliding friction). The friction matters: until
+//! the wall-history fix (each wall pair reading its own tangential springs; before it,
+//! the platen contacts of one 128-pair chunk continued the first pair's springs) the
+//! default disc split cleanly; with the fix it is near a bifurcation between splitting
+//! along the loaded diameter and crushing under the platens (measured, default disc:
+//! μ = 0.3 crushes, kinetic/elastic energy 0.69 at the peak, unsplit at 8 mm; μ = 0.1
+//! splits 46.9/46.9 %; μ = 0 crushes again, 0.60). See the README's status paragraph.
+//! The other figures in these docs were measured before that fix.
+//!
 //! **Measured.** Every `sample_every_steps` steps: the platen approach (twice a platen's
 //! displacement, less twice the gap) and the load F = mean of the two platens' y forces
 //! averaged over the interval. Peak force F (of the load reading, below); tensile
@@ -119,6 +129,8 @@ pub struct BrazilianConfig {
     pub platen_ramp_s: f64,
     /// Initial clearance between each platen and the dilated disc, m (0: in contact).
     pub platen_gap_m: f64,
+    /// Coulomb friction between the platens and the disc (module docs: *Platens*).
+    pub platen_friction: f64,
     /// Time step as a fraction of the stable estimate (when `time_step_s` is unset).
     pub time_step_fraction: f64,
     /// Fixed time step, s (overrides `time_step_fraction`).
@@ -166,6 +178,7 @@ impl Default for BrazilianConfig {
             platen_speed_m_s: DEFAULT_PLATEN_SPEED_M_S,
             platen_ramp_s: DEFAULT_PLATEN_RAMP_S,
             platen_gap_m: 0.0,
+            platen_friction: DEFAULT_PLATEN_FRICTION,
             time_step_fraction: 0.8,
             time_step_s: None,
             sample_every_steps: 20,
@@ -184,6 +197,8 @@ impl Default for BrazilianConfig {
 /// Default platen speed, m/s: the speed study gives 10934, 10946 and 10944 N at 1, ½ and
 /// ¼ m/s on the default disc (0.09 %; the README); at 2 m/s the peak is 4 % higher.
 pub const DEFAULT_PLATEN_SPEED_M_S: f64 = 1.0;
+/// Default platen friction (module docs: *Platens*).
+pub const DEFAULT_PLATEN_FRICTION: f64 = 0.3;
 /// Default load-cell window, m of platen approach (module docs: *Load reading*).
 pub const DEFAULT_LOAD_WINDOW_M: f64 = 50e-6;
 /// Default platen speed ramp, s.
@@ -225,6 +240,7 @@ impl BrazilianConfig {
         for (key, v) in [
             ("platen_gap_m", self.platen_gap_m),
             ("platen_ramp_s", self.platen_ramp_s),
+            ("platen_friction", self.platen_friction),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(invalid(key, v, "a finite value >= 0"));
@@ -617,6 +633,10 @@ fn build_world(cfg: &BrazilianConfig, dt: f64) -> Result<World> {
         body_material: Material {
             young_modulus_pa: cfg.rock_young_modulus_pa,
             poisson_ratio: 0.25,
+        },
+        wall_contact: krossa_contact::ContactParams {
+            friction: cfg.platen_friction,
+            ..Default::default()
         },
         characteristic_speed_m_s: cfg.platen_speed_m_s,
         allow_unstable_time_step: cfg.time_step_s.is_some() || cfg.time_step_fraction > 1.0,

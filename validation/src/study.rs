@@ -207,9 +207,16 @@ pub enum CalibrationScaling {
     /// (E_b, the friction angle, η and ρ are kept). Every spring's onset and final
     /// openings then scale by s, so the energy cap governs the same springs as in the
     /// configured material, and the quasi-static response scales by s (exactly for a
-    /// linear elastic disc; the Hertz platen contacts and inertia make it approximate).
-    /// σ_t(σ̄) is therefore nearly proportional and any target is reachable. The largest
-    /// platen approach is scaled by max(1, s), since the peak's approach scales by s.
+    /// linear elastic disc; the Hertz contacts make it approximate). So that the test
+    /// stays the same test, its loading scales too: the platen speed and the load-cell
+    /// window by s, so every displacement scales by s over the same time history, and
+    /// inertial, viscous and spring forces all by s: the scaled test is the configured
+    /// one in other units, as dynamic as it. (With the speed kept, a weaker material is
+    /// loaded faster relative to its failure displacement: a calibration to 4 MPa
+    /// failed in 8 runs, σ_t/σ̄ scattering by 14.5 % between runs 0.5 % apart in σ̄,
+    /// measured before the wall-history fix.) σ_t(σ̄) is therefore
+    /// nearly proportional and any target is reachable. The largest platen approach is
+    /// scaled by max(1, s), since the peak's approach scales by s.
     #[default]
     Similar,
     /// σ̄ alone (Table 1's C, G_Ic, G_IIc kept): σ_t saturates once the energy cap governs
@@ -228,6 +235,8 @@ impl CalibrationScaling {
             c.bond.g_ic_j_m2 = cfg.bond.g_ic_j_m2 * s * s;
             c.bond.g_iic_j_m2 = cfg.bond.g_iic_j_m2 * s * s;
             c.max_approach_m = cfg.max_approach_m * s.max(1.0);
+            c.platen_speed_m_s = cfg.platen_speed_m_s * s;
+            c.load_window_m = cfg.load_window_m * s;
         }
         c
     }

@@ -166,7 +166,8 @@ fn strength_is_monotone_in_the_bond_strength() {
 }
 
 /// The calibration reaches a target above the σ̄-alone plateau (7.27 MPa on this disc):
-/// on the coarse 576-element disc, `Similar` scaling (C × s, G_Ic and G_IIc × s²) brings
+/// on the coarse 576-element disc, `Similar` scaling (C × s, G_Ic and G_IIc × s², the
+/// platen speed and load window × s) brings
 /// σ_t to 10 MPa within 2 % in at most 4 runs, from Table 1's σ̄ = 6 MPa (σ_t 5.06 MPa
 /// there). Measured (dev profile, 2026-12-16): passes in 55 s on the loaded machine.
 #[test]
@@ -193,6 +194,9 @@ fn similar_scaling_calibrates_past_the_plateau() {
     let s = last.parameter / 6e6;
     assert!((c.bond.g_ic_j_m2 - 200.0 * s * s).abs() < 1e-9 * c.bond.g_ic_j_m2);
     assert!((c.bond.cohesion_pa - cfg.bond.cohesion_pa * s).abs() < 1e-6);
+    // The test is scaled with the material: the platen speed and the load window by s.
+    assert!((c.platen_speed_m_s - cfg.platen_speed_m_s * s).abs() < 1e-12 * s);
+    assert!((c.load_window_m - cfg.load_window_m * s).abs() < 1e-18);
 }
 
 /// The calibrated configuration the CLI writes (`calibrated.toml`) reads back equal:

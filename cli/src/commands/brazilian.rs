@@ -30,8 +30,9 @@ pub enum ConvergenceArg {
 /// What the calibration varies besides the bond normal strength σ̄.
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
 pub enum ScalingArg {
-    /// C × s and G_Ic, G_IIc × s² with s = σ̄/σ̄₀: the material's brittleness is kept, so
-    /// any target is reachable (σ_t nearly proportional to σ̄).
+    /// C × s and G_Ic, G_IIc × s² with s = σ̄/σ̄₀, and the platen speed and load window × s
+    /// (the same test, scaled): the material's brittleness is kept, so any target is
+    /// reachable (σ_t nearly proportional to σ̄).
     Similar,
     /// σ̄ alone: σ_t saturates where the energy cap governs (7.27 MPa on the coarse disc).
     NormalStrength,
