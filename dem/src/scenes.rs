@@ -50,6 +50,45 @@ pub fn kuhn_tetrahedra(o: DVec3, cube_m: f64) -> [[DVec3; 4]; 6] {
     })
 }
 
+/// A flat "voxel disc" for Brazilian-like tests: the cubes of side `cube_m` of one
+/// layer (z in [0, cube_m]) whose centres lie within `radius_m` of the z axis, each cut
+/// into the 6 tetrahedra of its Kuhn triangulation ([`kuhn_tetrahedra`]). Every cube
+/// uses the same triangulation, so the mesh is conforming (each interior face shared by
+/// exactly two elements, nodes shared by index) and bonds across every shared face, as a
+/// bonded rock's mesh does; elements positively oriented. Its outline is a staircase
+/// approximation of the disc (the GPU parity tests need a small bonded disc, not the
+/// Brazilian test's structured mesh, which lives in `krossa_validation`).
+pub fn voxel_disc(radius_m: f64, cube_m: f64) -> krossa_geometry::TetMesh {
+    let n = (radius_m / cube_m).ceil() as i64;
+    let mut index: std::collections::BTreeMap<[i64; 3], u32> = Default::default();
+    let mut nodes = Vec::new();
+    let mut tets = Vec::new();
+    for ix in -n..n {
+        for iy in -n..n {
+            let centre = (DVec3::new(ix as f64, iy as f64, 0.0) + 0.5) * cube_m;
+            if centre.x.hypot(centre.y) > radius_m {
+                continue;
+            }
+            let o = DVec3::new(ix as f64, iy as f64, 0.0) * cube_m;
+            for corners in kuhn_tetrahedra(o, cube_m) {
+                let mut tet = corners.map(|c| {
+                    let key = (c / cube_m).round().to_array().map(|x| x as i64);
+                    *index.entry(key).or_insert_with(|| {
+                        nodes.push(c.to_array());
+                        nodes.len() as u32 - 1
+                    })
+                });
+                let [a, b, c, d] = tet.map(|i| nodes[i as usize]);
+                if krossa_geometry::signed_tet_volume(a, b, c, d) < 0.0 {
+                    tet.swap(2, 3);
+                }
+                tets.push(tet);
+            }
+        }
+    }
+    krossa_geometry::TetMesh { nodes, tets }
+}
+
 /// A dense bed of loose (unbonded) tetrahedral elements: `n³` cubes of side `cube_m`,
 /// each cut into the 6 tetrahedra of its Kuhn triangulation, so the dilated elements tile
 /// the box with face-to-face contact everywhere (the contact count of a settled bed or

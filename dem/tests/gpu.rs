@@ -1045,3 +1045,220 @@ fn a_bed_dropped_into_a_box_matches_the_cpu() {
     let work: f64 = on_cpu.wall_wear()[0].work_j.iter().sum();
     assert!(work > 0.0, "the rocks slide on the box: wear work {work}");
 }
+
+/// A world of `walls` and 1 cm icosahedral rocks (stretched and turned, seeded) at
+/// `centres` with velocities `v`, under gravity, dt = dt_c.
+fn rocks_among_walls(walls: Vec<krossa_dem::Wall>, centres: &[DVec3], v: DVec3) -> World {
+    let bodies: Vec<krossa_dem::BodyInit> = centres
+        .iter()
+        .enumerate()
+        .map(|(k, c)| {
+            let q = glam::DQuat::from_axis_angle(DVec3::new(1.0, 2.0, 3.0).normalize(), k as f64);
+            let stretch = DVec3::new(1.0, 1.1 + 0.05 * k as f64, 1.2);
+            let mut rock = krossa_dem::rock_body(
+                krossa_dem::ShapeKind::Icosahedron,
+                0.01,
+                stretch,
+                q,
+                *c,
+                R_D,
+                RHO,
+            )
+            .unwrap();
+            rock.velocity_m_s = v;
+            rock
+        })
+        .collect();
+    let mut cfg = config(1e-7, DVec3::new(0.0, 0.0, -9.81));
+    cfg.allow_unstable_time_step = true;
+    let probe = World::new(cfg.clone(), walls.clone(), bodies.clone()).unwrap();
+    cfg.time_step_s = probe.stable_time_step().unwrap();
+    cfg.allow_unstable_time_step = false;
+    World::new(cfg, walls, bodies).unwrap()
+}
+
+/// A rotating drum (`WallSpec::Drum`, r = 3 cm, 2 cm long, 24 facets, turning at
+/// 30 rad/s about x) with three rocks thrown onto its mantle at 1 m/s: 10,000 steps
+/// (dt = dt_c = 4.9e-7 s) in 40 samples. The wall-sample series (mean force and moment about the drum's axis point
+/// per interval, the drive power M · ω derived from it), the triangle forces, wear work
+/// and peak pressures against the CPU's, within 1e-6 relative at every sample; bodies,
+/// pairs, keys and candidate triangles as in `contact_parity`. The rocks strike the
+/// moving mantle (3 of the 40 intervals carry a load), are thrown along it and rebound:
+/// the drive moment about x is not zero. Measured on lavapipe: positions bit-identical,
+/// velocities 2e-16 m/s, samples 2e-16 relative.
+#[test]
+fn a_rotating_drum_matches_the_cpu() {
+    let Some(mut gpu) = gpu() else { return };
+    let rate = 30.0;
+    let drum = krossa_dem::WallSpec::Drum {
+        name: "drum".into(),
+        center_m: DVec3::ZERO,
+        axis: DVec3::X,
+        radius_m: 0.03,
+        length_m: 0.02,
+        segments: 24,
+        wear_coefficient_per_pa: 1e-13,
+        motion: krossa_dem::WallMotion::Rotation {
+            axis_point_m: DVec3::ZERO,
+            axis: DVec3::X,
+            rate_rad_s: rate,
+        },
+    }
+    .build()
+    .unwrap();
+    let centres = [
+        DVec3::new(-0.004, -0.012, -0.02),
+        DVec3::new(0.004, 0.0, -0.021),
+        DVec3::new(0.0, 0.012, -0.02),
+    ];
+    let start = rocks_among_walls(vec![drum], &centres, DVec3::new(0.0, 0.0, -1.0));
+    let mut cpu = CpuBackend::new(1).unwrap();
+    let (mut on_cpu, mut on_gpu) = (start.clone(), start.clone());
+    let (mut worst, mut worst_samples, mut power_max) = ([0.0f64; 2], 0.0f64, 0.0f64);
+    let mut touching = 0;
+    for _ in 0..40 {
+        cpu.advance(&mut on_cpu, 250).unwrap();
+        gpu.advance(&mut on_gpu, 250).unwrap();
+        assert_eq!(on_cpu.state().events, on_gpu.state().events);
+        assert_eq!(on_cpu.contact_counts(), on_gpu.contact_counts());
+        assert_pairs_match(&on_cpu, &on_gpu);
+        let d = body_differences(&on_cpu, &on_gpu);
+        assert!(d[0] < 1e-10 && d[1] < 1e-7, "{d:?}");
+        let (w, samples) = assert_walls_match(&mut on_cpu, &mut on_gpu, 1e-6);
+        let power = samples[0].moment_nm.x * rate;
+        power_max = power_max.max(power.abs());
+        worst = [worst[0].max(d[0]), worst[1].max(d[1])];
+        worst_samples = worst_samples.max(w);
+        touching += usize::from(samples[0].force_n.length() > 0.0);
+    }
+    eprintln!(
+        "rotating drum: |dx| {:.2e} m, |dv| {:.2e} m/s, wall samples {worst_samples:.2e} \
+         relative, largest drive power {power_max:.2e} W, {} rebuilds, {touching} of 40 \
+         samples loaded",
+        worst[0],
+        worst[1],
+        on_cpu.state().events.rebuilds
+    );
+    assert!(power_max > 0.0, "the drum drags the rocks");
+    assert!(
+        touching >= 3,
+        "the rocks load the mantle: {touching} samples"
+    );
+}
+
+/// A Brazilian-like test on the device: a bonded voxel disc (`scenes::voxel_disc`,
+/// r = 14 mm, 4 mm cubes one layer thick, 6 Kuhn tetrahedra each; Table 1 bond law,
+/// r_d = 0.5 mm) between two square platens that start in contact and close along y at
+/// up to `speed` (`WallMotion::RampedTranslation`, ramp 20 µs), no gravity. `steps`
+/// steps sampled every `every`; returns per sample the mean platen load (the two
+/// platens' y forces, averaged) on both backends, and both worlds.
+fn squeezed_disc(gpu: &mut GpuBackend, steps: u64, every: u64) -> (Vec<[f64; 2]>, World, World) {
+    let mesh = krossa_dem::scenes::voxel_disc(0.014, 0.004);
+    let cores = krossa_geometry::dilate(&mesh, R_D).unwrap();
+    let core_y = cores.iter().flat_map(|c| c.core.iter().map(|p| p[1]));
+    let y_max = core_y.clone().fold(f64::NEG_INFINITY, f64::max) + R_D;
+    let y_min = core_y.fold(f64::INFINITY, f64::min) - R_D;
+    let speed = 4.0;
+    let platen = |name: &str, y: f64| {
+        krossa_dem::WallSpec::Plane {
+            name: name.into(),
+            center_m: DVec3::new(0.0, y, 0.002),
+            normal: DVec3::new(0.0, -y.signum(), 0.0),
+            half_size_m: 0.03,
+            wear_coefficient_per_pa: 0.0,
+            motion: krossa_dem::WallMotion::RampedTranslation {
+                velocity_m_s: DVec3::new(0.0, -y.signum() * speed, 0.0),
+                ramp_s: 2e-5,
+            },
+        }
+        .build()
+        .unwrap()
+    };
+    let walls = vec![platen("upper", y_max), platen("lower", y_min)];
+    let l = law(1e-7);
+    let build = |dt: f64, unstable: bool| {
+        let mut cfg = config(dt, DVec3::ZERO);
+        cfg.allow_unstable_time_step = unstable;
+        let mut w = World::new(cfg, walls.clone(), vec![]).unwrap();
+        w.add_bonded_rock(&mesh, R_D, RHO, &l, DVec3::ZERO, DVec3::ZERO)
+            .unwrap();
+        w
+    };
+    let dt = build(1e-6, true).stable_time_step().unwrap();
+    let start = build(dt, false);
+    let mut cpu = CpuBackend::new(1).unwrap();
+    let (mut on_cpu, mut on_gpu) = (start.clone(), start);
+    let load = |w: &mut World| {
+        let s = w.take_wall_samples().unwrap();
+        0.5 * (s[0].force_n.y - s[1].force_n.y)
+    };
+    let mut series = Vec::new();
+    let mut seconds = [0.0; 2];
+    for _ in 0..steps / every {
+        let t = std::time::Instant::now();
+        cpu.advance(&mut on_cpu, every).unwrap();
+        seconds[0] += t.elapsed().as_secs_f64();
+        let t = std::time::Instant::now();
+        gpu.advance(&mut on_gpu, every).unwrap();
+        seconds[1] += t.elapsed().as_secs_f64();
+        series.push([load(&mut on_cpu), load(&mut on_gpu)]);
+    }
+    eprintln!(
+        "squeezed disc: {} elements, {} faces, dt {dt:.2e} s; CPU {:.1} s, GPU {:.1} s",
+        on_cpu.bodies().len(),
+        on_cpu.bonds().map_or(0, |b| b.faces().len()),
+        seconds[0],
+        seconds[1]
+    );
+    (series, on_cpu, on_gpu)
+}
+
+/// The platen load series and the first broken bonds of `squeezed_disc` (192 elements,
+/// 296 faces; 4000 steps of dt_c = 1.2e-7 s, sampled every 250) on the device against
+/// the CPU: every sample up to the peak within 1e-6 of the peak, the peak within 1 % (the
+/// issue's tolerance), the first 100 broken faces the same faces in the same order. Past
+/// the peak the disc breaks up: a break is a threshold event, so round-off could move a
+/// break by a step and the fragments' histories part; after the peak only the count of
+/// broken faces is compared (within 10 %). Measured on lavapipe: the samples up to the
+/// peak (3073 N) within 4e-9 of it, the peak equal to 1e-12, all 296 faces broken on both
+/// in the same order.
+#[test]
+fn a_squeezed_bonded_disc_matches_the_cpu() {
+    let Some(mut gpu) = gpu() else { return };
+    let (series, on_cpu, on_gpu) = squeezed_disc(&mut gpu, 4000, 250);
+    let peak_at = (0..series.len())
+        .max_by(|&a, &b| series[a][0].total_cmp(&series[b][0]))
+        .unwrap();
+    let peak = series[peak_at][0];
+    let before_peak = series[..=peak_at]
+        .iter()
+        .map(|s| (s[0] - s[1]).abs())
+        .fold(0.0, f64::max)
+        / peak;
+    let peak_gpu = series.iter().map(|s| s[1]).fold(f64::MIN, f64::max);
+    let (bc, bg) = (&on_cpu.state().broken_faces, &on_gpu.state().broken_faces);
+    let first = bc.len().min(bg.len()).min(100);
+    eprintln!(
+        "squeezed disc: {} elements, peak {peak:.1} N at sample {peak_at} (GPU {peak_gpu:.1} \
+         N), samples up to the peak within {before_peak:.2e} of it, broken faces {} (GPU {}), \
+         the first {first} the same: {}, all the same: {}",
+        on_cpu.bodies().len(),
+        bc.len(),
+        bg.len(),
+        bc[..first] == bg[..first],
+        bc == bg
+    );
+    assert!(
+        peak > 0.0 && peak_at + 1 < series.len(),
+        "the disc fails: {series:?}"
+    );
+    assert!(before_peak < 1e-6, "{before_peak:e}");
+    assert!(
+        (peak_gpu - peak).abs() <= 0.01 * peak,
+        "{peak} vs {peak_gpu}"
+    );
+    assert!(first >= 20, "bonds break: {} / {}", bc.len(), bg.len());
+    assert_eq!(bc[..first], bg[..first]);
+    let (nc, ng) = (bc.len() as f64, bg.len() as f64);
+    assert!((nc - ng).abs() <= 0.1 * nc, "{nc} vs {ng}");
+}

@@ -1049,6 +1049,11 @@ impl GpuBackend {
         // and the walls posed by the host for each step's table entry.
         let mut wall_reference = world.state.wall_reference.clone();
         let mut posed = vec![krossa_contact::PosedWall::default(); world.walls.len()];
+        // Steps per batch: a latched step makes the rest of its batch no-ops that still
+        // cost their dispatches, so after a latch the batches start short and double back
+        // to STEPS_PER_SUBMIT while none latches (rebuilds every few steps, as while a
+        // disc breaks up, stay cheap). The results do not depend on it.
+        let mut span = STEPS_PER_SUBMIT;
         // Steps in batches; after each, the control block alone is read: a latched step is
         // either a rebuild (the device does it, finishes the step and goes on) or a
         // refusal.
@@ -1062,7 +1067,7 @@ impl GpuBackend {
                 break;
             }
             // The walls at each step of the batch, posed by the CPU's code.
-            let batch = left.min(STEPS_PER_SUBMIT).min(res.table_steps);
+            let batch = left.min(span).min(res.table_steps);
             let mut table = layout::Bytes::default();
             for k in 0..batch {
                 let t = dt * (step0 + done + k + 1) as f64;
@@ -1085,8 +1090,10 @@ impl GpuBackend {
             let c = self.control_words(res)?;
             let (latch_step, why, bad) = (c[1], c[2], c[4]);
             if latch_step == layout::NONE {
+                span = (2 * span).min(STEPS_PER_SUBMIT);
                 continue;
             }
+            span = 4;
             let at = step0 + u64::from(latch_step) + 1;
             if why & 4 != 0 {
                 return Err(DemError::NonFinite {
