@@ -1262,3 +1262,66 @@ fn a_squeezed_bonded_disc_matches_the_cpu() {
     let (nc, ng) = (bc.len() as f64, bg.len() as f64);
     assert!((nc - ng).abs() <= 0.1 * nc, "{nc} vs {ng}");
 }
+
+/// The other wall motions: a plate precessing like a mantle (`WallMotion::Precession`,
+/// pivot 10 cm above, tilt 0.05 rad, Ω = 30 rad/s, spin 1 rad/s) under two rocks thrown
+/// at it, and a plate above them closing at 2 m/s (`WallMotion::Translation`), 6000
+/// steps sampled every 300: the rocks are caught between the plates (5 wall contacts at
+/// the end). The comparisons of `contact_parity` (bodies, pairs, keys, triangles, the
+/// wall samples of both plates within 1e-6 relative); measured on lavapipe: positions
+/// 1e-18 m, velocities 1.4e-13 m/s, wall samples 4.5e-14 relative.
+#[test]
+fn precessing_and_translating_plates_match_the_cpu() {
+    let Some(mut gpu) = gpu() else { return };
+    let plate = |name: &str, z: f64, motion| {
+        krossa_dem::WallSpec::Plane {
+            name: name.into(),
+            center_m: DVec3::new(0.0, 0.0, z),
+            normal: DVec3::Z,
+            half_size_m: 0.05,
+            wear_coefficient_per_pa: 1e-13,
+            motion,
+        }
+        .build()
+        .unwrap()
+    };
+    let walls = vec![
+        plate(
+            "mantle",
+            0.0,
+            krossa_dem::WallMotion::Precession {
+                pivot_m: DVec3::new(0.0, 0.0, 0.1),
+                tilt_rad: 0.05,
+                precession_rad_s: 30.0,
+                spin_rad_s: 1.0,
+            },
+        ),
+        plate(
+            "lid",
+            0.0155,
+            krossa_dem::WallMotion::Translation {
+                velocity_m_s: DVec3::new(0.0, 0.0, -2.0),
+            },
+        ),
+    ];
+    let centres = [
+        DVec3::new(-0.01, 0.0, 0.007),
+        DVec3::new(0.01, 0.005, 0.007),
+    ];
+    let start = rocks_among_walls(walls, &centres, DVec3::new(0.2, 0.0, -1.0));
+    let (most, xi_max, worst, on_cpu, _) = contact_parity(&mut gpu, &start, 20, 300, [1e-10, 1e-7]);
+    eprintln!(
+        "precessing and translating plates: wall contacts at the end {}, largest spring \
+         {xi_max:.2e} m, body contacts {most:?}, {worst:?}",
+        on_cpu.contact_counts().1
+    );
+    let work: Vec<f64> = on_cpu
+        .wall_wear()
+        .iter()
+        .map(|w| w.work_j.iter().sum())
+        .collect();
+    assert!(
+        work.iter().all(|&w| w > 0.0),
+        "both plates touched: {work:?}"
+    );
+}
