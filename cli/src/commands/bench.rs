@@ -1,8 +1,7 @@
 //! `krossa bench`: element-steps per second of a backend on the benchmark beds (a dense
 //! bed of loose tetrahedral elements, a bed of rigid icosahedral hulls, a bed of bonded
 //! two-tetrahedron rocks) for each requested thread count, with the time per phase of the
-//! step; `--backend gpu`: the GPU backend on the beds it steps (the others are reported as
-//! refused, with the reason) and its per-kernel times.
+//! step; `--backend gpu`: the GPU backend on the same beds and its per-kernel times.
 
 use anyhow::Result;
 use krossa_dem::{Backend, BackendKind, CpuBackend, World, scenes};
@@ -109,25 +108,35 @@ fn run_gpu(_: &BenchArgs) -> Result<()> {
     anyhow::bail!("this krossa was built without the `gpu` feature")
 }
 
-/// The GPU backend on the standard beds (refused today: they have walls and contacts,
-/// said with the reason) and on the bonded-pairs bed: element-steps/s, then the time of
-/// each kernel per dispatch.
+/// The GPU backend on the standard beds (the tetrahedra bed as built, the icosahedra bed
+/// compacted on the CPU for 0.1 s first, as the CPU bench does, both in their boxes of
+/// walls) and on the bonded-pairs bed: element-steps/s, then the time of each kernel per
+/// dispatch on the bonded-pairs bed.
 #[cfg(feature = "gpu")]
 fn run_gpu(args: &BenchArgs) -> Result<()> {
     let mut gpu = krossa_dem::GpuBackend::new()?;
     let a = gpu.adapter().clone();
     println!("GPU adapter: {} ({}, {})", a.name, a.backend, a.device_type);
-    for (name, bed) in [
-        ("tetrahedra bed", scenes::tetrahedra_bed(args.cubes, 0.01)?),
-        ("icosahedra bed", scenes::hull_bed(args.hulls, 0.03, 1)?),
+    let mut tetrahedra = scenes::tetrahedra_bed(args.cubes, 0.01)?;
+    let mut icosahedra = scenes::hull_bed(args.hulls, 0.03, 1)?;
+    scenes::settle(&mut icosahedra, &mut CpuBackend::new(0)?, 0.1)?;
+    for (name, bed, steps) in [
+        ("tetrahedra bed", &mut tetrahedra, args.steps),
+        ("icosahedra bed", &mut icosahedra, 50 * args.steps),
     ] {
-        match krossa_dem::GpuBackend::unsupported(&bed) {
-            Some(why) => println!(
-                "{name:<22} gpu  bodies {:>7}  refused: {why}",
-                bed.bodies().len()
-            ),
-            None => anyhow::bail!("{name}: expected a refusal (walls), the GPU took it"),
-        }
+        scenes::measure(bed, &mut gpu, 2)?;
+        let t = fastest(bed, &mut gpu, steps, args.repeat)?;
+        println!(
+            "{name:<22} gpu  bodies {:>7}  {:>10.3e} element-steps/s  ({} steps in {:.3} s, \
+             contacts {} + {}, dt {:.2e} s)",
+            t.bodies,
+            t.element_steps_per_s,
+            t.steps,
+            t.seconds,
+            t.contacts.0,
+            t.contacts.1,
+            bed.config().time_step_s
+        );
     }
     if args.bonded == 0 {
         return Ok(());
