@@ -202,8 +202,8 @@ pub struct CrusherScenario {
     /// Worker threads (0: all cores).
     #[serde(default = "default_threads")]
     pub threads: usize,
-    /// The backend that steps the run (`"cpu"`, the default, or `"gpu"`; the GPU backend
-    /// has no walls yet and refuses a crusher before the run starts).
+    /// The backend that steps the run (`"cpu"`, the default, or `"gpu"`; what the GPU
+    /// backend refuses is in `krossa_dem`'s `gpu` module docs).
     #[serde(default, skip_serializing_if = "krossa_dem::BackendKind::is_cpu")]
     pub backend: krossa_dem::BackendKind,
     /// The machine.

@@ -158,8 +158,8 @@ pub struct BrazilianConfig {
     pub local_damping: f64,
     /// Worker threads of the engine (the CPU backend's pool).
     pub threads: usize,
-    /// The backend that steps the disc, `"cpu"` (default) or `"gpu"`. The GPU backend does
-    /// not step walls yet, so it refuses the platens before the run starts, naming them.
+    /// The backend that steps the disc, `"cpu"` (default) or `"gpu"` (it steps the platens
+    /// too; what it refuses is in `krossa_dem::gpu`'s docs).
     #[serde(skip_serializing_if = "BackendKind::is_cpu")]
     pub backend: BackendKind,
 }

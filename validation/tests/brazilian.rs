@@ -59,7 +59,7 @@ fn small_disc_splits_past_its_peak() {
 
 /// Bad input names its key: a disc too thin for its elements (`thickness_m`), a negative
 /// bond strength (`normal_strength_pa`), D_break out of (0, 1], a zero platen speed, a
-/// local damping outside [0, 1); the GPU backend, which refuses the platens.
+/// local damping outside [0, 1); an unknown backend.
 #[test]
 fn bad_input_names_the_key() {
     let thin = BrazilianConfig {
@@ -114,13 +114,11 @@ fn bad_input_names_the_key() {
         let err = damped.validate().unwrap_err().to_string();
         assert!(err.contains("local_damping"), "{err}");
     }
-    // The GPU backend does not step walls yet: the platens are refused before the run,
-    // naming them (no adapter needed to say so).
-    let gpu: BrazilianConfig = toml::from_str("backend = \"gpu\"\nrings = 2\nlayers = 1").unwrap();
-    let err = run_brazilian(&gpu, |_, _| panic!("no sample"))
+    // An unknown backend is a parse error naming the value.
+    let err = toml::from_str::<BrazilianConfig>("backend = \"tpu\"\nrings = 2")
         .unwrap_err()
         .to_string();
-    assert!(err.contains("walls on the GPU backend"), "{err}");
+    assert!(err.contains("tpu"), "{err}");
     let parsed: BrazilianConfig =
         toml::from_str("diameter_m = 0.04\n[bond]\nnormal_strength_pa = 5e6").unwrap();
     assert_eq!(

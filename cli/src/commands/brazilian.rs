@@ -74,7 +74,7 @@ pub struct BrazilianArgs {
     #[arg(long)]
     pub ascii_vtu: bool,
     /// The backend that steps the disc, `cpu` or `gpu` (overrides the configuration's
-    /// `backend`; the GPU backend refuses the platens, walls, which it does not step yet).
+    /// `backend`).
     #[arg(long)]
     pub backend: Option<krossa_dem::BackendKind>,
 }
