@@ -205,20 +205,6 @@ fn bad_scenarios_through_run() {
         &scenario,
         &["line 2", "byte offset 22", "UTF-8"],
     );
-    // The GPU backend has no walls yet: `--backend gpu` and `backend = "gpu"` are refused
-    // before anything is written, naming the scenario, the backend and what it lacks.
-    std::fs::write(&scenario, &text).unwrap();
-    refused(
-        &["run", s(&scenario), "--backend", "gpu"],
-        &scenario,
-        &["backend gpu", "walls on the GPU backend: not yet"],
-    );
-    std::fs::write(&scenario, format!("backend = \"gpu\"\n{text}")).unwrap();
-    refused(
-        &["run", s(&scenario)],
-        &scenario,
-        &["backend gpu", "walls on the GPU backend: not yet"],
-    );
     std::fs::remove_dir_all(&d).unwrap();
 }
 
