@@ -1325,3 +1325,71 @@ fn precessing_and_translating_plates_match_the_cpu() {
         "both plates touched: {work:?}"
     );
 }
+
+/// The wall's own features: rocks thrown onto the boundary edges and corners of small
+/// square plates (5 mm half side; a plate's boundary edges and corners are contact
+/// features, its flat diagonal is not), one fixed, one tilted and rotating about z, so
+/// that wall vertices meet the rocks' cores and wall edges their edges, beside the rocks'
+/// vertices on the faces: the comparisons of `contact_parity`, and contacts of every
+/// kind (body vertex, wall vertex, edge-edge) seen on both. Measured on lavapipe:
+/// positions bit-identical, velocities 3e-16 m/s, wall samples 4e-16 relative.
+#[test]
+fn wall_edges_and_corners_match_the_cpu() {
+    let Some(mut gpu) = gpu() else { return };
+    let plate = |x: f64, normal: DVec3, motion| {
+        krossa_dem::WallSpec::Plane {
+            name: "plate".into(),
+            center_m: DVec3::new(x, 0.0, 0.0),
+            normal,
+            half_size_m: 0.005,
+            wear_coefficient_per_pa: 0.0,
+            motion,
+        }
+        .build()
+        .unwrap()
+    };
+    let walls = vec![
+        plate(0.0, DVec3::Z, krossa_dem::WallMotion::Fixed),
+        plate(
+            0.03,
+            DVec3::new(0.3, 0.2, 1.0),
+            krossa_dem::WallMotion::Rotation {
+                axis_point_m: DVec3::new(0.03, 0.0, 0.0),
+                axis: DVec3::Z,
+                rate_rad_s: 20.0,
+            },
+        ),
+    ];
+    let centres = [
+        DVec3::new(0.006, 0.004, 0.0052),
+        DVec3::new(-0.007, -0.006, 0.0056),
+        DVec3::new(0.036, 0.005, 0.004),
+    ];
+    let start = rocks_among_walls(walls, &centres, DVec3::new(-0.1, 0.0, -2.0));
+    let mut cpu = CpuBackend::new(1).unwrap();
+    let (mut on_cpu, mut on_gpu) = (start.clone(), start.clone());
+    let mut kinds = [0usize; 3];
+    let mut worst = [0.0f64; 3];
+    for _ in 0..60 {
+        cpu.advance(&mut on_cpu, 50).unwrap();
+        gpu.advance(&mut on_gpu, 50).unwrap();
+        assert_eq!(on_cpu.state().events, on_gpu.state().events);
+        assert_eq!(on_cpu.contact_counts(), on_gpu.contact_counts());
+        for e in &on_cpu.state().wall_pairs.entries {
+            kinds[(e.key >> 62) as usize] += 1;
+        }
+        let d = body_differences(&on_cpu, &on_gpu);
+        assert!(d[0] < 1e-10 && d[1] < 1e-7, "{d:?}");
+        let (w, _) = assert_walls_match(&mut on_cpu, &mut on_gpu, 1e-6);
+        worst = [worst[0].max(d[0]), worst[1].max(d[1]), worst[2].max(w)];
+    }
+    eprintln!(
+        "wall edges and corners: contacts by kind (body vertex, wall vertex, edge-edge) \
+         {kinds:?} over the samples, |dx| {:.2e} m, |dv| {:.2e} m/s, wall samples {:.2e}",
+        worst[0], worst[1], worst[2]
+    );
+    assert!(
+        kinds.iter().all(|&k| k > 0),
+        "every kind of wall contact: {kinds:?}"
+    );
+}

@@ -57,8 +57,10 @@
 //! **Rebuilds.** A step whose Verlet check (or a face broken the step before, or a body
 //! leaving the domain: deactivated on the device, as `check_bodies` does) calls for a
 //! rebuild latches; the other bodies finish their drift, the rest of the step and any
-//! later step of the batch do nothing. The host, which reads the 64-byte control block
-//! after every batch of 256 steps, then runs the device rebuild: cell lists by hash of the
+//! later step of the batch do nothing. The host, which reads the 80-byte control block
+//! after every batch of steps (256; after a latch 4, doubling back to 256 while none
+//! latches, so that frequent rebuilds do not pay for the no-op rest of a long batch),
+//! then runs the device rebuild: cell lists by hash of the
 //! CPU's cells (2 r_max + skin); per body its candidates (the CPU's sphere pairs, i < j,
 //! less the excluded pairs — binary search in the world's sorted list — and the bonded
 //! ones) counted, an exclusive prefix sum (one workgroup; integer sums, exact in any
