@@ -194,8 +194,10 @@ impl Default for BrazilianConfig {
     }
 }
 
-/// Default platen speed, m/s: the speed study gives 10934, 10946 and 10944 N at 1, ½ and
-/// ¼ m/s on the default disc (0.09 %; the README); at 2 m/s the peak is 4 % higher.
+/// Default platen speed, m/s. Before the wall-history fix the speed study gave 10934, 10946
+/// and 10944 N at 1, ½ and ¼ m/s on the default disc (0.09 %); since the fix the disc
+/// crushes under the platens, and with G_IIc × 2 (where it splits) it gives 12950, 12082
+/// and 11526 N: 1 m/s is then too fast (the README's Brazilian status).
 pub const DEFAULT_PLATEN_SPEED_M_S: f64 = 1.0;
 /// Default platen friction (module docs: *Platens*).
 pub const DEFAULT_PLATEN_FRICTION: f64 = 0.3;
