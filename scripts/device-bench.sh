@@ -10,8 +10,8 @@
 # 1. builds krossa (release);
 # 2. runs the GPU parity tests (dem/tests/gpu.rs) with KROSSA_REQUIRE_GPU=1, so a
 #    machine without an adapter fails instead of skipping;
-# 3. `krossa bench --backend gpu` on the standard beds (reported as refused while the
-#    GPU backend has no contacts and walls) and the bonded-pairs beds at 2,000 and
+# 3. `krossa bench --backend gpu` on the standard beds (tetrahedra and icosahedra in their
+#    boxes: contacts and walls on the device) and the bonded-pairs beds at 2,000 and
 #    1,024,000 elements; then `krossa bench --backend cpu` on the same bonded beds for
 #    the comparison on the same machine;
 # 4. writes the adapter, the parity results and every figure into OUT.json.
