@@ -42,6 +42,13 @@ fn law(beta_s: f64) -> SpringLaw {
     m.spring_law(R_D).unwrap()
 }
 
+/// Adds the two-tetrahedron bonded rock (`scenes::bonded_pair`) at `origin` with the
+/// law of bond damping `beta_s`, moving at `v` and spinning at `omega`.
+fn add_pair(w: &mut World, origin: [f64; 3], beta_s: f64, v: DVec3, omega: DVec3) {
+    w.add_bonded_rock(&bonded_pair(origin), R_D, RHO, &law(beta_s), v, omega)
+        .unwrap();
+}
+
 fn config(dt: f64, gravity: DVec3) -> DemConfig {
     DemConfig {
         time_step_s: dt,
@@ -55,39 +62,27 @@ fn config(dt: f64, gravity: DVec3) -> DemConfig {
 /// break: the kinetic energy of the relative motion, 43 mJ, is between the onset energy
 /// σ̄²/2K_n · A_F = 24 mJ and G_Ic·A_F = 69 mJ), rock 1 thrown and spun (v = (1, 0, 0.5) m/s, ω = (0, 10, 50) rad/s), rock 2
 /// twisted (its elements spun at ±40 rad/s about the face normal: shear).
-fn bonded_rocks() -> World {
-    let mut w = World::new(config(2e-8, DVec3::new(0.0, 0.0, -9.81)), vec![], vec![]).unwrap();
+/// The first two rocks of [`bonded_rocks`]: one whose elements fly apart along the
+/// diagonal, one thrown and spinning.
+fn add_first_two_rocks(w: &mut World) {
     let n = DVec3::ONE.normalize();
-    let l = law(1e-6);
-    w.add_bonded_rock(
-        &bonded_pair([0.0; 3]),
-        R_D,
-        RHO,
-        &l,
-        DVec3::ZERO,
-        DVec3::ZERO,
-    )
-    .unwrap();
+    add_pair(w, [0.0; 3], 1e-6, DVec3::ZERO, DVec3::ZERO);
     w.set_velocity(0, -3.0 * n, DVec3::ZERO);
     w.set_velocity(1, 3.0 * n, DVec3::ZERO);
-    w.add_bonded_rock(
-        &bonded_pair([0.2, 0.0, 0.0]),
-        R_D,
-        RHO,
-        &l,
+    add_pair(
+        w,
+        [0.2, 0.0, 0.0],
+        1e-6,
         DVec3::new(1.0, 0.0, 0.5),
         DVec3::new(0.0, 10.0, 50.0),
-    )
-    .unwrap();
-    w.add_bonded_rock(
-        &bonded_pair([0.0, 0.2, 0.0]),
-        R_D,
-        RHO,
-        &l,
-        DVec3::ZERO,
-        DVec3::ZERO,
-    )
-    .unwrap();
+    );
+}
+
+fn bonded_rocks() -> World {
+    let mut w = World::new(config(2e-8, DVec3::new(0.0, 0.0, -9.81)), vec![], vec![]).unwrap();
+    add_first_two_rocks(&mut w);
+    add_pair(&mut w, [0.0, 0.2, 0.0], 1e-6, DVec3::ZERO, DVec3::ZERO);
+    let n = DVec3::ONE.normalize();
     w.set_velocity(4, DVec3::ZERO, 40.0 * n);
     w.set_velocity(5, DVec3::ZERO, -40.0 * n);
     assert!(
@@ -205,15 +200,7 @@ fn bonded_rocks_match_the_cpu() {
 fn a_break_is_stepped_and_the_halves_become_a_pair() {
     let Some(mut gpu) = gpu() else { return };
     let mut w = World::new(config(2e-8, DVec3::ZERO), vec![], vec![]).unwrap();
-    w.add_bonded_rock(
-        &bonded_pair([0.0; 3]),
-        R_D,
-        RHO,
-        &law(0.0),
-        DVec3::ZERO,
-        DVec3::ZERO,
-    )
-    .unwrap();
+    add_pair(&mut w, [0.0; 3], 0.0, DVec3::ZERO, DVec3::ZERO);
     let n = DVec3::ONE.normalize();
     w.set_velocity(0, -15.0 * n, DVec3::ZERO);
     w.set_velocity(1, 15.0 * n, DVec3::ZERO);
@@ -421,15 +408,7 @@ fn a_cube_of_tetrahedra_matches_the_cpu() {
 fn a_bonded_rock_struck_by_a_free_body_matches_the_cpu() {
     let Some(mut gpu) = gpu() else { return };
     let mut w = World::new(config(2e-8, DVec3::ZERO), vec![], vec![]).unwrap();
-    w.add_bonded_rock(
-        &bonded_pair([0.0; 3]),
-        R_D,
-        RHO,
-        &law(1e-6),
-        DVec3::ZERO,
-        DVec3::ZERO,
-    )
-    .unwrap();
+    add_pair(&mut w, [0.0; 3], 1e-6, DVec3::ZERO, DVec3::ZERO);
     // Element 1's far vertex is (0.02, 0.02, 0.02): the rock comes from beyond it.
     let mut rock = krossa_dem::rock_body(
         krossa_dem::ShapeKind::Icosahedron,
@@ -755,7 +734,6 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
 /// gravity: rebuilds without candidates, and with an approach, later with candidates.
 fn converging_rocks(approach: f64) -> World {
     let mut w = World::new(config(2e-8, DVec3::ZERO), vec![], vec![]).unwrap();
-    let l = law(1e-6);
     for i in 0..3 {
         for j in 0..3 {
             for k in 0..3 {
@@ -763,15 +741,13 @@ fn converging_rocks(approach: f64) -> World {
                 let to_centre = DVec3::splat(0.05) - DVec3::from(o);
                 let v = to_centre.normalize_or_zero() * approach
                     + DVec3::new(1.5, -1.0, 0.5) * (1 + i + j + k) as f64;
-                w.add_bonded_rock(
-                    &bonded_pair(o),
-                    R_D,
-                    RHO,
-                    &l,
+                add_pair(
+                    &mut w,
+                    o,
+                    1e-6,
                     v,
                     DVec3::new(5.0 * i as f64, 20.0, -10.0 * k as f64),
-                )
-                .unwrap();
+                );
             }
         }
     }
@@ -860,30 +836,7 @@ fn leaving_the_domain_matches_the_cpu() {
     cfg.domain_max_m.x = x_max + 2e-5;
     // The same rocks in the smaller domain (built as `bonded_rocks` builds them).
     let mut on_cpu = World::new(cfg, vec![], vec![]).unwrap();
-    let l = law(1e-6);
-    let n = DVec3::ONE.normalize();
-    on_cpu
-        .add_bonded_rock(
-            &bonded_pair([0.0; 3]),
-            R_D,
-            RHO,
-            &l,
-            DVec3::ZERO,
-            DVec3::ZERO,
-        )
-        .unwrap();
-    on_cpu.set_velocity(0, -3.0 * n, DVec3::ZERO);
-    on_cpu.set_velocity(1, 3.0 * n, DVec3::ZERO);
-    on_cpu
-        .add_bonded_rock(
-            &bonded_pair([0.2, 0.0, 0.0]),
-            R_D,
-            RHO,
-            &l,
-            DVec3::new(1.0, 0.0, 0.5),
-            DVec3::new(0.0, 10.0, 50.0),
-        )
-        .unwrap();
+    add_first_two_rocks(&mut on_cpu);
     let mut on_gpu = on_cpu.clone();
     let mut cpu = CpuBackend::new(1).unwrap();
     cpu.advance(&mut on_cpu, 3000).unwrap();
@@ -905,18 +858,8 @@ fn local_damping_matches_the_cpu() {
     let mut cfg = probe.config().clone();
     cfg.local_damping = 0.3;
     let mut on_cpu = World::new(cfg, vec![], vec![]).unwrap();
-    let l = law(1e-6);
     let n = DVec3::ONE.normalize();
-    on_cpu
-        .add_bonded_rock(
-            &bonded_pair([0.0; 3]),
-            R_D,
-            RHO,
-            &l,
-            DVec3::ZERO,
-            DVec3::ZERO,
-        )
-        .unwrap();
+    add_pair(&mut on_cpu, [0.0; 3], 1e-6, DVec3::ZERO, DVec3::ZERO);
     on_cpu.set_velocity(0, -3.0 * n, DVec3::ZERO);
     on_cpu.set_velocity(1, 3.0 * n, DVec3::new(0.0, 0.0, 30.0));
     let mut on_gpu = on_cpu.clone();

@@ -3,6 +3,17 @@
 //! Prints one line per run: σ̄, σ_t, the peak's approach, onsets by cause, split, time.
 //! With `SWEEP_SCALING=similar` in the environment, C, G_Ic and G_IIc scale with σ̄ as in
 //! the calibration's `Similar` scaling (from Table 1 at σ̄ = 6 MPa).
+//!
+//! **The monotonicity check** (the fracture-fidelity issue's σ_t non-decreasing in σ̄,
+//! run here because 6 discs take minutes, not in the test suite): the last line says
+//! whether σ_t never fell as σ̄ rose (within 1e-9 relative: the runs are deterministic)
+//! and whether every run at σ̄ ≥ 12 MPa, above √(2 G_Ic K) = 10.2 MPa, reached onset by
+//! the energy cap alone (no tension onsets) while the weaker ones had tension onsets (σ̄
+//! alone only: similar scaling moves the cap with σ̄);
+//! the exit status is 1 when either fails. `-- 4 2 1.0 2 4 8 12 20 30` is the check on
+//! the coarse disc. Before the wall-history fix it passed (4.30, 4.96, 5.08, 7.27, 7.27,
+//! 7.27 MPa); since, it fails: 4.32 MPa at σ̄ = 4 MPa, 4.20 at 8 (the README's
+//! Brazilian status).
 
 use krossa_validation::{BrazilianConfig, CalibrationScaling, run_brazilian};
 
@@ -23,6 +34,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!(
         "sigma_bar_mpa,sigma_t_mpa,peak_approach_mm,tension,shear,energy_cap,broken_bonds,largest_fractions,split,ke_ratio,steps,wall_s"
     );
+    let similar = std::env::var("SWEEP_SCALING").as_deref() == Ok("similar");
+    let (mut last, mut monotone, mut regimes) = (0.0f64, true, true);
     for s in sigmas {
         let mut cfg = BrazilianConfig {
             rings,
@@ -30,7 +43,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             platen_speed_m_s: speed,
             ..Default::default()
         };
-        let cfg = if std::env::var("SWEEP_SCALING").as_deref() == Ok("similar") {
+        let cfg = if similar {
             CalibrationScaling::Similar.apply(&cfg, s * 1e6)
         } else {
             cfg.bond.normal_strength_pa = s * 1e6;
@@ -55,6 +68,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             r.steps,
             r.wall_time_s
         );
+        monotone &= r.tensile_strength_pa >= last * (1.0 - 1e-9);
+        last = r.tensile_strength_pa;
+        // The regimes hold for σ̄ alone (Table 1's G_Ic kept); similar scaling moves the cap.
+        regimes &= similar
+            || if s >= 12.0 {
+                r.tension_onsets == 0 && r.energy_cap_onsets > 0
+            } else {
+                r.tension_onsets > 0
+            };
+    }
+    println!("# monotone: {monotone}; onset regimes as expected: {regimes}");
+    if !(monotone && regimes) {
+        std::process::exit(1);
     }
     Ok(())
 }

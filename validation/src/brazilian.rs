@@ -684,49 +684,54 @@ fn fragment_ranks(world: &World, masses: &[f64]) -> Result<(Vec<f64>, Vec<usize>
     Ok((fragments.iter().map(|f| f.mass_kg / total).collect(), rank))
 }
 
-/// The load-cell reading: the mean of the sampled force over the last `window` of
-/// platen approach (trapezoid rule between samples, the window's start interpolated),
-/// or over the whole curve while it is shorter than the window.
+/// The curve and its load-cell reading: at each sample, the mean of the sampled force
+/// over the last `window` of platen approach (trapezoid rule between samples, the
+/// window's start interpolated), or over the whole curve while it is shorter than the
+/// window.
 #[derive(Debug, Clone)]
 struct LoadCell {
     window: f64,
-    x: Vec<f64>,
-    f: Vec<f64>,
+    /// `(approach m, force N)` samples.
+    curve: Vec<(f64, f64)>,
     /// ∫ f dx from the first sample to each sample.
     integral: Vec<f64>,
+    /// The reading at each sample, N.
+    readings: Vec<f64>,
 }
 
 impl LoadCell {
     fn new(window: f64) -> Self {
         Self {
             window,
-            x: Vec::new(),
-            f: Vec::new(),
+            curve: Vec::new(),
             integral: Vec::new(),
+            readings: Vec::new(),
         }
     }
 
     /// Adds a sample (approach `x` never decreasing) and returns the reading there.
     fn push(&mut self, x: f64, f: f64) -> f64 {
-        let total = match (self.x.last(), self.f.last(), self.integral.last()) {
-            (Some(&x0), Some(&f0), Some(&i0)) => i0 + 0.5 * (f + f0) * (x - x0),
+        let total = match (self.curve.last(), self.integral.last()) {
+            (Some(&(x0, f0)), Some(&i0)) => i0 + 0.5 * (f + f0) * (x - x0),
             _ => 0.0,
         };
-        self.x.push(x);
-        self.f.push(f);
+        self.curve.push((x, f));
         self.integral.push(total);
+        let x_first = self.curve[0].0;
         let start = x - self.window;
-        if start <= self.x[0] {
-            let span = x - self.x[0];
-            return if span > 0.0 { total / span } else { f };
-        }
-        // x[k] ≤ start < x[k + 1] ≤ x.
-        let k = self.x.partition_point(|&xi| xi <= start) - 1;
-        let (xk, fk) = (self.x[k], self.f[k]);
-        let t = (start - xk) / (self.x[k + 1] - xk);
-        let f_start = fk + t * (self.f[k + 1] - fk);
-        let at_start = self.integral[k] + 0.5 * (fk + f_start) * (start - xk);
-        (total - at_start) / self.window
+        let reading = if start <= x_first {
+            let span = x - x_first;
+            if span > 0.0 { total / span } else { f }
+        } else {
+            // x[k] ≤ start < x[k + 1] ≤ x.
+            let k = self.curve.partition_point(|&(xi, _)| xi <= start) - 1;
+            let ((xk, fk), (xn, fn_)) = (self.curve[k], self.curve[k + 1]);
+            let f_start = fk + (start - xk) / (xn - xk) * (fn_ - fk);
+            let at_start = self.integral[k] + 0.5 * (fk + f_start) * (start - xk);
+            (total - at_start) / self.window
+        };
+        self.readings.push(reading);
+        reading
     }
 }
 
@@ -748,9 +753,7 @@ pub fn run_brazilian(
     let radius = 0.5 * cfg.diameter_m;
     cfg.backend.check(&world)?;
     let mut cpu = cfg.backend.create(cfg.threads)?;
-    let mut curve = Vec::new();
     let mut cell = LoadCell::new(cfg.load_window_m);
-    let mut load_reading_n = Vec::new();
     let (mut peak, mut peak_disp, mut ratio) = (0.0f64, 0.0, f64::NAN);
     let mut peak_sample = 0.0f64;
     let mut census_at_peak = census(&world, radius, 0.0, 0.0);
@@ -770,10 +773,8 @@ pub fn run_brazilian(
         };
         let approach =
             (2.0 * cfg.platen_displacement_m(world.time_s()) - 2.0 * cfg.platen_gap_m).max(0.0);
-        curve.push((approach, force));
         let reading = cell.push(approach, force);
-        load_reading_n.push(reading);
-        on_sample(&world, curve.len() - 1);
+        on_sample(&world, cell.curve.len() - 1);
         let broken = world.bonds().is_some_and(|b| b.totals().broken_faces > 0);
         if !failed {
             peak_sample = peak_sample.max(force);
@@ -815,6 +816,11 @@ pub fn run_brazilian(
         .bonds()
         .ok_or_else(|| ValidationError::NoResult("the disc has no bonds".into()))?;
     let totals = bonds.totals();
+    let LoadCell {
+        curve,
+        readings: load_reading_n,
+        ..
+    } = cell;
     let (last_disp, last_force) = curve.last().copied().unwrap_or_default();
     let census_at_end = census(&world, radius, last_disp, last_force);
     let b = world.bodies();
