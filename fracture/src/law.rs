@@ -9,9 +9,12 @@
 //!   record `δ_0 = sqrt(⟨u_n⟩² + |u_s|²)`, `T_0 = (K_n⟨u_n⟩² + K_s|u_s|²) / δ_0` and the
 //!   mixity `G_s/G_T = K_s|u_s|² / (K_n⟨u_n⟩² + K_s|u_s|²)`;
 //! - B-K: `G_c = G_Ic + (G_IIc − G_Ic)(G_s/G_T)^η`; final opening `δ_f = 2 G_c / T_0`;
-//! - **energy cap** (no snap-back): onset is also reached when the elastic energy per area
-//!   `W = ½(K_n⟨u_n⟩² + K_s|u_s|²)` reaches `G_c(m)/ρ` at the current mixity `m`, with
-//!   `ρ = min_softening_ratio ≥ 1`; so `W_0 ≤ G_c/ρ` and `δ_f = 2G_c/T_0 ≥ ρ δ_0` always;
+//! - **energy cap** (no snap-back): onset is also reached when the *cohesive* elastic
+//!   energy per area `W_c = ½(K_n⟨u_n⟩² + τ_c²/K_s)` reaches `G_c(m)/ρ` at the current
+//!   mixity `m`, with `ρ = min_softening_ratio ≥ 1` and `τ_c = ⟨K_s|u_s| − μ_b⟨−t_n⟩⟩` the
+//!   shear traction above the Mohr-Coulomb line's frictional reserve (so `τ_c = K_s|u_s|`
+//!   unless the spring is compressed); so `W_c,0 ≤ G_c/ρ` and, at `t_n ≥ 0`,
+//!   `δ_f = 2G_c/T_0 ≥ ρ δ_0` always;
 //! - softening: `D = δ_f(δ_max − δ_0) / (δ_max(δ_f − δ_0))`, clamped to `[0, 1]`, never
 //!   decreasing; `t = (1 − D) K u` (secant), except a closing normal part `u_n < 0`, which
 //!   keeps `K_n u_n`; no damping once softening has begun ("damping while intact");
@@ -42,6 +45,23 @@
 //! ([`OnsetMode`]): tension cut-off, Mohr-Coulomb shear, or the energy cap, so a user sees
 //! how many springs the cap governs. The first step past the cap overshoots by at most one
 //! displacement increment; `δ_f = max(2G_c/T_0, ρ δ_0)` keeps the law well defined there.
+//!
+//! **Why the cap leaves out the frictional reserve.** The Mohr-Coulomb line
+//! `|t_s| = C + μ_b|t_n|` has a cohesive part `C` and a frictional part `μ_b|t_n|`. Only
+//! the cohesive part is what `G_c` pays for: the frictional part is not lost when the bond
+//! breaks but carried by the contact law's friction between the two faces from then on. A
+//! cap on the whole elastic energy would bound a compressed spring's shear strength by
+//! `√(2 G_IIc K_s/ρ)` (21.2 MPa for Table 1) *whatever the compression*, below `C` = 30 MPa
+//! already at `t_n = 0`: under the platens of the Brazilian test, where the disc is
+//! compressed and sheared, those springs then failed first and the disc crushed at the
+//! platens instead of splitting (measured: 366 capped breaks in the platen zones at the peak,
+//! kinetic/elastic energy 0.69, no split by 8 mm). Capping `τ_c` instead keeps the
+//! compressive strengthening of Mohr-Coulomb, `√(2 G_IIc K_s/ρ) + μ_b|t_n|`; the default
+//! disc then splits (two fragments of 49 and 41 %, kinetic/elastic 3e-3 at the peak). Where
+//! `t_n ≥ 0` nothing changes, so the pure-mode and B-K invariants hold as before. A spring
+//! capped under compression stores, beyond `G_c/ρ`, the elastic energy of its frictional
+//! reserve, `½(T_s,0² − τ_c,0²)/K_s`; it softens over `δ_f = ρ δ_0` and so dissipates
+//! `ρ W_0 ≥ G_c`, the excess standing for the frictional work under that compression.
 //!
 //! **Energy left at the break.** A spring breaking at `D_break < 1` still carries
 //! `T ≈ (1 − D_break)(δ_f/δ_0) T_0`, so it releases `G_c` less roughly `((1 − D_break)δ_f/δ_0)² G_c`
@@ -224,8 +244,9 @@ pub fn onset_reached(law: &SpringLaw, t_n_pa: f64, t_s_mag_pa: f64) -> bool {
         || t_s_mag_pa >= law.cohesion_pa - law.internal_friction * t_n_pa
 }
 
-/// The energy cap: `W ρ ≥ G_c(m)` with `twice_w_n = K_n⟨u_n⟩²`, `twice_w_s = K_s|u_s|²`
-/// (twice the elastic energies per area). A cheap bound (`W ρ` below the smaller pure-mode
+/// The energy cap: `W ρ ≥ G_c(m)` with `twice_w_n = K_n⟨u_n⟩²`, `twice_w_s = τ_c²/K_s`
+/// (twice the cohesive elastic energies per area; `τ_c` the shear traction above the
+/// frictional reserve `μ_b⟨−t_n⟩`, see the module docs). A cheap bound (`W ρ` below the smaller pure-mode
 /// toughness) decides most calls without the B-K power.
 #[inline]
 pub fn energy_cap_reached(law: &SpringLaw, twice_w_n: f64, twice_w_s: f64) -> bool {
@@ -264,8 +285,12 @@ pub fn node_spring_response(
         let t_n = k_n * u_n;
         let w_n = k_n * open * open;
         let w_s = k_s * us2;
-        let capped = energy_cap_reached(law, w_n, w_s);
-        let onset = delta > 0.0 && (capped || onset_reached(law, t_n, k_s * us2.sqrt()));
+        // The cap bounds the cohesive energy only: under compression the frictional
+        // reserve μ_b|t_n| of the Mohr-Coulomb line is not part of it.
+        let t_s_mag = k_s * us2.sqrt();
+        let t_coh = (t_s_mag - law.internal_friction * (-t_n).max(0.0)).max(0.0);
+        let capped = energy_cap_reached(law, w_n, t_coh * t_coh / k_s);
+        let onset = delta > 0.0 && (capped || onset_reached(law, t_n, t_s_mag));
         if !onset {
             let beta = law.damping_beta_s;
             return SpringResponse {

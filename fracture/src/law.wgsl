@@ -104,8 +104,10 @@ fn node_spring_response(
         let t_n = k_n * u_n;
         let w_n = k_n * open * open;
         let w_s = k_s * us2;
-        let capped = energy_cap_reached(law, w_n, w_s);
-        let onset = delta > 0.0 && (capped || onset_reached(law, t_n, k_s * sqrt(us2)));
+        let t_s_mag = k_s * sqrt(us2);
+        let t_coh = max(t_s_mag - law.internal_friction * max(-t_n, 0.0), 0.0);
+        let capped = energy_cap_reached(law, w_n, t_coh * t_coh / k_s);
+        let onset = delta > 0.0 && (capped || onset_reached(law, t_n, t_s_mag));
         if (!onset) {
             let beta = law.damping_beta;
             return SpringResponse(

@@ -16,11 +16,14 @@
 //! `D = δ_f(δ_max − δ_0)/(δ_max(δ_f − δ_0))`; tractions `(1 − D) K u` (secant), a closing
 //! normal part at full stiffness; a spring breaks at `D ≥ D_break`. Work to separation per
 //! area = `G_c` exactly, in every mode: an **energy cap** starts softening, at the latest,
-//! when the stored energy per area reaches `G_c/ρ` (`ρ = min_softening_ratio ≥ 1`), so no
-//! spring ever stores more than it may dissipate and none snaps back (`δ_f ≥ ρ δ_0`). With
-//! Table 1 at r_d = 0.5 mm the cap is `√(2 G_c K/ρ)`: 10.2 MPa in mode I and 21.2 MPa in
-//! mode II for ρ = 1 — the crack-band remedy for bonds too brittle for their length (the
-//! law's module docs give the reasoning). Each onset records its cause ([`OnsetMode`]).
+//! when the stored cohesive energy per area reaches `G_c/ρ` (`ρ = min_softening_ratio ≥
+//! 1`), so no spring ever stores more than it may dissipate and none snaps back (`δ_f ≥ ρ
+//! δ_0`). With Table 1 at r_d = 0.5 mm the cap is `√(2 G_c K/ρ)`: 10.2 MPa in mode I and
+//! 21.2 MPa in mode II for ρ = 1 — the crack-band remedy for bonds too brittle for their
+//! length. Under compression the cap leaves out the Mohr-Coulomb line's frictional reserve
+//! `μ_b|t_n|` (the contact friction carries it once the bond is gone), so compressed shear
+//! onsets at `√(2 G_IIc K_s/ρ) + μ_b|t_n|` (the law's module docs give the reasoning and
+//! the Brazilian measurement behind it). Each onset records its cause ([`OnsetMode`]).
 //!
 //! **Invariant:** damage never decreases; a broken spring carries no force.
 //!

@@ -224,6 +224,64 @@ fn mode_one_above_the_cap_saturates_and_releases_g_ic() {
     }
 }
 
+/// Shear under a held compression p: the cap bounds the cohesive part only, so onset comes
+/// at `|t_s| = √(2 G_IIc K_s/ρ) + μ_b p` (to one increment; still below Mohr-Coulomb's
+/// C + μ_b p for Table 1, so labelled `EnergyCap`), rising with p by the friction reserve.
+/// At p = 0 the work to separation is G_IIc (1 %); under compression the spring softens
+/// over δ_f = ρ δ_0 and dissipates ρ T_0²/(2 K_s) (1 %), more than G_IIc: the excess is the
+/// frictional work of that compression.
+#[test]
+fn compression_raises_the_capped_shear_onset_by_its_friction_reserve() {
+    for rho in [1.0, 2.0] {
+        let law = law_of(|m| {
+            m.min_softening_ratio = rho;
+            m.d_break = 1.0;
+        });
+        let t_cap = (2.0 * 865.0 * law.k_s_pa_m / rho).sqrt();
+        let mut previous = 0.0;
+        for p in [0.0, 10e6, 40e6, 100e6] {
+            let u_n = -p / law.k_n_pa_m;
+            let (s_max, steps) = (800e-6, 80_000);
+            let du = s_max / steps as f64;
+            let mut state = SpringState::default();
+            let (mut work, mut prev, mut onsets) = (0.0, 0.0, 0);
+            for k in 1..=steps {
+                let u_s = DVec3::X * (du * k as f64);
+                let r = node_spring_response(&law, &mut state, u_n, u_s, 0.0, DVec3::ZERO);
+                onsets += u32::from(r.onset != OnsetMode::None);
+                work += 0.5 * (prev + r.t_s_pa.x) * du;
+                prev = r.t_s_pa.x;
+                // The normal part stays the compression K_n u_n until the break.
+                if state.phase != SpringPhase::Broken {
+                    assert!((r.t_n_pa + p).abs() <= 1e-9 * p.max(1.0));
+                }
+            }
+            assert_eq!(onsets, 1, "ρ {rho}, p {p}");
+            assert_eq!(state.onset, OnsetMode::EnergyCap, "ρ {rho}, p {p}");
+            assert_eq!(state.phase, SpringPhase::Broken);
+            let t0 = state.traction_0_pa;
+            let expected = t_cap + 0.3 * p;
+            assert!(
+                (t0 - expected).abs() <= law.k_s_pa_m * du,
+                "ρ {rho}, p {p}: T_0 {t0} vs {expected}"
+            );
+            assert!(t0 > previous, "onset rises with the compression");
+            previous = t0;
+            let dissipated = if p == 0.0 {
+                865.0
+            } else {
+                rho * t0 * t0 / (2.0 * law.k_s_pa_m)
+            };
+            assert!(dissipated >= 865.0 * (1.0 - 1e-9));
+            let rel = (work - dissipated).abs() / dissipated;
+            assert!(
+                rel < 0.01,
+                "ρ {rho}, p {p}: W {work} vs {dissipated}, rel {rel:e}"
+            );
+        }
+    }
+}
+
 /// Mixed mode under the cap: at φ = 45° with Table 1's strengths raised so that the cap
 /// governs (σ̄ = C = 60 MPa), the onset is `EnergyCap` with `W_0 = G_c(m)/ρ` (ρ = 1.5) and
 /// the work to separation is the B-K toughness at the path's mixity to 1 %.
