@@ -121,6 +121,14 @@ impl OutDir {
         self.staging.join(name)
     }
 
+    /// Unstages `name` (nothing if it was not staged).
+    pub fn remove(&mut self, name: &str) {
+        if let Some(i) = self.files.iter().position(|f| f == name) {
+            self.files.remove(i);
+            let _ = fs::remove_file(self.staging.join(name));
+        }
+    }
+
     /// Stages `bytes` as `target/name`.
     pub fn add(&mut self, name: &str, bytes: impl AsRef<[u8]>) -> Result<()> {
         let path = self.staged_path(name);

@@ -261,7 +261,7 @@ fn ordered_box(key: &str, lo: DVec3, hi: DVec3) -> Result<(), DemError> {
     }
 }
 
-fn check_motion(key: &str, m: &WallMotion) -> Result<(), DemError> {
+pub(crate) fn check_motion(key: &str, m: &WallMotion) -> Result<(), DemError> {
     match *m {
         WallMotion::Fixed => Ok(()),
         WallMotion::Translation { velocity_m_s } => {
@@ -281,6 +281,23 @@ fn check_motion(key: &str, m: &WallMotion) -> Result<(), DemError> {
                     ramp_s,
                 ))
             }
+        }
+        WallMotion::SpeedChange {
+            offset_m,
+            at_s,
+            velocity_before_m_s,
+            ramp_s,
+            velocity_m_s,
+        } => {
+            finite_vec(&format!("{key}.offset_m"), offset_m)?;
+            finite_vec(&format!("{key}.velocity_before_m_s"), velocity_before_m_s)?;
+            finite_vec(&format!("{key}.velocity_m_s"), velocity_m_s)?;
+            for (name, v) in [("at_s", at_s), ("ramp_s", ramp_s)] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(bad_key(&format!("{key}.{name}"), "a finite value >= 0", v));
+                }
+            }
+            Ok(())
         }
         WallMotion::Rotation {
             axis_point_m,

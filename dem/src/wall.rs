@@ -26,6 +26,25 @@ pub enum WallMotion {
         /// Ramp duration (s, ≥ 0; 0 is [`WallMotion::Translation`]).
         ramp_s: f64,
     },
+    /// A translation whose velocity changes at `at_s`, linearly over `ramp_s`, from
+    /// `velocity_before_m_s` to `velocity_m_s`, and then stays; the displacement at `at_s`
+    /// is `offset_m`. [`crate::World::change_wall_speed`] builds it from a wall's current
+    /// motion, so that the displacement and velocity are continuous and any number of
+    /// changes chain (a loading platen slowed before a failure and sped up after it).
+    /// Before `at_s` it extrapolates `velocity_before_m_s` (the motion it replaced governed
+    /// then).
+    SpeedChange {
+        /// Displacement at `at_s` (m).
+        offset_m: DVec3,
+        /// When the change begins (s).
+        at_s: f64,
+        /// Velocity at `at_s` (m/s).
+        velocity_before_m_s: DVec3,
+        /// Duration of the change (s, ≥ 0; 0 is a jump in velocity).
+        ramp_s: f64,
+        /// Velocity after the change (m/s).
+        velocity_m_s: DVec3,
+    },
     /// Uniform rotation about a fixed axis.
     Rotation {
         /// A point of the axis (m).
@@ -84,6 +103,38 @@ impl WallMotion {
                     velocity_m_s * displacement,
                     DQuat::IDENTITY,
                     velocity_m_s * speed,
+                    DVec3::ZERO,
+                )
+            }
+            WallMotion::SpeedChange {
+                offset_m,
+                at_s,
+                velocity_before_m_s,
+                ramp_s,
+                velocity_m_s,
+            } => {
+                let dt = t - at_s;
+                let (displacement, velocity) = if dt <= 0.0 {
+                    (offset_m + velocity_before_m_s * dt, velocity_before_m_s)
+                } else if dt < ramp_s {
+                    let dv = velocity_m_s - velocity_before_m_s;
+                    (
+                        offset_m + velocity_before_m_s * dt + dv * (0.5 * dt * dt / ramp_s),
+                        velocity_before_m_s + dv * (dt / ramp_s),
+                    )
+                } else {
+                    (
+                        offset_m
+                            + (velocity_before_m_s + velocity_m_s) * (0.5 * ramp_s)
+                            + velocity_m_s * (dt - ramp_s),
+                        velocity_m_s,
+                    )
+                };
+                (
+                    DVec3::ZERO,
+                    displacement,
+                    DQuat::IDENTITY,
+                    velocity,
                     DVec3::ZERO,
                 )
             }
@@ -252,6 +303,51 @@ impl Wall {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A speed change continues the ramped platen: displacement and velocity continuous at
+    /// the change and at the end of its ramp, the velocity the numerical derivative of the
+    /// displacement (central difference), and the closed form after the ramp; a second
+    /// change chains on the first.
+    #[test]
+    fn speed_changes_are_continuous_and_chain() {
+        let ramped = WallMotion::RampedTranslation {
+            velocity_m_s: DVec3::new(0.0, -1.0, 0.0),
+            ramp_s: 2e-4,
+        };
+        let change = |m: &WallMotion, at: f64, ramp: f64, v: f64| {
+            let (_, d, _, vb, _) = m.state(at);
+            WallMotion::SpeedChange {
+                offset_m: d,
+                at_s: at,
+                velocity_before_m_s: vb,
+                ramp_s: ramp,
+                velocity_m_s: DVec3::new(0.0, -v, 0.0),
+            }
+        };
+        let slow = change(&ramped, 1e-3, 2e-4, 0.25);
+        let fast = change(&slow, 3e-3, 1e-4, 1.0);
+        let eps = 1e-9;
+        for (before, after, at) in [(&ramped, &slow, 1e-3), (&slow, &fast, 3e-3)] {
+            let (_, d0, _, v0, _) = before.state(at);
+            let (_, d1, _, v1, _) = after.state(at);
+            assert!((d0 - d1).length() < 1e-18 && (v0 - v1).length() < 1e-15);
+        }
+        for m in [&slow, &fast] {
+            for t in [1.05e-3, 1.1e-3, 1.19e-3, 1.2e-3, 1.5e-3, 3.05e-3, 3.2e-3] {
+                let (_, _, _, v, _) = m.state(t);
+                let d = (m.state(t + eps).1 - m.state(t - eps).1) / (2.0 * eps);
+                assert!((d - v).length() < 1e-6, "t {t}: {d} vs {v}");
+            }
+        }
+        // Closed form after both ramps: d(1 ms) + (1 + 0.25)/2 · 0.2 ms + 0.25 · 1.8 ms
+        // + (0.25 + 1)/2 · 0.1 ms + 1 · (t − 3.1 ms).
+        let d_c = -(1e-3 - 1e-4);
+        let t = 4e-3;
+        let expect = d_c - 0.625 * 2e-4 - 0.25 * 1.8e-3 - 0.625 * 1e-4 - 1.0 * (t - 3.1e-3);
+        let (_, d, _, v, _) = fast.state(t);
+        assert!((d.y - expect).abs() < 1e-15, "{} vs {expect}", d.y);
+        assert_eq!(v, DVec3::new(0.0, -1.0, 0.0));
+    }
 
     /// The closed-form angular velocity of the precession equals the numerical derivative
     /// of R(t) (central difference, 1e-6 relative).

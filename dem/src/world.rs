@@ -387,6 +387,45 @@ impl World {
         self.revision
     }
 
+    /// Changes wall `w`'s velocity from now on: linearly over `ramp_s` from the velocity
+    /// its motion has now to `velocity_m_s` ([`WallMotion::SpeedChange`], continuous in
+    /// displacement and velocity). For translating walls (a rotating wall's rotation is
+    /// dropped: refused).
+    ///
+    /// # Errors
+    /// [`DemError::InvalidConfig`] for a wall index out of range, a rotating wall, or a
+    /// non-finite velocity or ramp; the world is then unchanged.
+    pub fn change_wall_speed(
+        &mut self,
+        w: usize,
+        velocity_m_s: DVec3,
+        ramp_s: f64,
+    ) -> Result<(), DemError> {
+        let wall = self.walls.get(w).ok_or_else(|| {
+            DemError::InvalidConfig(format!("wall {w}: only {} walls", self.walls.len()))
+        })?;
+        let t = self.time_s();
+        let (_, offset_m, rotation, velocity_before_m_s, omega) = wall.motion.state(t);
+        if omega != DVec3::ZERO || rotation != DQuat::IDENTITY {
+            return Err(DemError::InvalidConfig(format!(
+                "wall `{}`: only a translating wall's speed can be changed",
+                wall.name
+            )));
+        }
+        let motion = WallMotion::SpeedChange {
+            offset_m,
+            at_s: t,
+            velocity_before_m_s,
+            ramp_s,
+            velocity_m_s,
+        };
+        crate::scenario::check_motion(&format!("walls[{w}].motion"), &motion)
+            .map_err(|e| DemError::InvalidConfig(format!("wall `{}`: {e}", wall.name)))?;
+        self.walls[w].motion = motion;
+        self.mark_changed();
+        Ok(())
+    }
+
     /// The world's revision ([`World::mark_changed`]).
     pub(crate) fn revision(&self) -> u64 {
         self.revision

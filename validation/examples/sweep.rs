@@ -4,16 +4,16 @@
 //! With `SWEEP_SCALING=similar` in the environment, C, G_Ic and G_IIc scale with σ̄ as in
 //! the calibration's `Similar` scaling (from Table 1 at σ̄ = 6 MPa).
 //!
-//! **The monotonicity check** (the fracture-fidelity issue's σ_t non-decreasing in σ̄,
-//! run here because 6 discs take minutes, not in the test suite): the last line says
-//! whether σ_t never fell as σ̄ rose (within 1e-9 relative: the runs are deterministic)
-//! and whether every run at σ̄ ≥ 12 MPa, above √(2 G_Ic K) = 10.2 MPa, reached onset by
-//! the energy cap alone (no tension onsets) while the weaker ones had tension onsets (σ̄
-//! alone only: similar scaling moves the cap with σ̄);
-//! the exit status is 1 when either fails. `-- 4 2 1.0 2 4 8 12 20 30` is the check on
-//! the coarse disc. Before the wall-history fix it passed (4.30, 4.96, 5.08, 7.27, 7.27,
-//! 7.27 MPa); since, it fails: 4.32 MPa at σ̄ = 4 MPa, 4.20 at 8 (the README's
-//! Brazilian status).
+//! **The monotonicity check** (the fracture-fidelity issue's σ_t non-decreasing in σ̄;
+//! the test `strength_is_monotone_in_the_bond_strength` pins the same six values): the
+//! last line says whether σ_t never fell as σ̄ rose (within 1e-9 relative: the runs are
+//! deterministic) and whether every run at σ̄ ≥ 12 MPa, above √(2 G_Ic K) = 10.2 MPa,
+//! reached onset by the energy cap alone (no tension onsets) while the weaker ones had
+//! tension onsets (σ̄ alone only: similar scaling moves the cap with σ̄); the exit status
+//! is 1 when either fails. `-- 4 2 1.0 2 4 8 12 20 30` is the check on the coarse disc:
+//! 3.66, 4.32, 5.99, 6.17, 6.17 and 6.17 MPa with the cohesive energy cap and two speeds
+//! (before the wall-history fix 4.30, 4.96, 5.08, 7.27, 7.27, 7.27; between that fix and
+//! the cohesive cap it failed, 4.32 MPa at σ̄ = 4 MPa, 4.20 at 8).
 
 use krossa_validation::{BrazilianConfig, CalibrationScaling, run_brazilian};
 

@@ -10,14 +10,13 @@
 //! the disc's failure, not the spike of a platen striking it at full speed.
 //!
 //! **Platens.** Steel (the DEM's wall material), Coulomb friction `platen_friction` with
-//! the disc (default 0.3, PHYSICS.md's sliding friction). The friction matters: until
-//! the wall-history fix (each wall pair reading its own tangential springs; before it,
-//! the platen contacts of one 128-pair chunk continued the first pair's springs) the
-//! default disc split cleanly; with the fix it is near a bifurcation between splitting
-//! along the loaded diameter and crushing under the platens (measured, default disc:
-//! μ = 0.3 crushes, kinetic/elastic energy 0.69 at the peak, unsplit at 8 mm; μ = 0.1
-//! splits 46.9/46.9 %; μ = 0 crushes again, 0.60). See the README's status paragraph.
-//! The other figures in these docs were measured before that fix.
+//! the disc (default 0.3, PHYSICS.md's sliding friction). The friction confines the
+//! disc's ends, where it is compressed and sheared: after the wall-history fix (each wall
+//! pair reading its own tangential springs) the default disc crushed there at μ = 0.3
+//! (kinetic/elastic energy 0.69 at the peak, unsplit at 8 mm; μ = 0.1 split, μ = 0
+//! crushed) while the energy cap bounded the whole shear energy of a bond; with the cap
+//! on the cohesive part only ([`krossa_fracture`]'s law docs) it splits along the loaded
+//! diameter at μ = 0.3.
 //!
 //! **Measured.** Every `sample_every_steps` steps: the platen approach (twice a platen's
 //! displacement, less twice the gap) and the load F = mean of the two platens' y forces
@@ -57,6 +56,28 @@
 //! way to its peak), elsewhere by 0.04–2.3 % (coarse and default discs, several
 //! strengths), so a dip of more than 10 % before the failure would freeze the peak too
 //! early.
+//!
+//! **Two speeds** (`failure_speed_fraction`, default ¼; `slow_from_fraction`, default
+//! 0.85). The strength depends on the platen speed: with the cohesive cap the default
+//! disc splits cleanly, and at one speed throughout it gives 11790, 11290 and 10821 N at
+//! 1, ½ and ¼ m/s (the coarse disc 9859, 9359, 9108, 8849 and 8679 N down to 1/16 m/s;
+//! with a tenth of Table 1's bond damping β it falls 1.8 % from ¼ to 1/16 m/s instead of
+//! 4.9 %, but the default disc then shatters after its failure). Mostly the failure
+//! depends on the speed, the loading before it little: on the coarse disc the curves at 1
+//! and ¼ m/s differ by about 100 N from 0.6 mm of approach on (1.3–2.7 %), the peaks
+//! by 750 N (8 %). So the run loads the disc at `platen_speed_m_s` until it fails (the
+//! first pass), then restarts from the last state whose load reading was at most
+//! `slow_from_fraction` of that pass's peak (snapshots every 25 samples), slows the
+//! platens there to `failure_speed_fraction × platen_speed_m_s` (linearly over
+//! `platen_ramp_s`, no jolt), and fails the disc again at that speed; once that failure
+//! is read the platens go back to the first speed to the split. The curve is the second
+//! pass's from the restart on; `first_pass_peak_force_n`, `slowed_from_approach_m` and
+//! `discarded_steps` say what was redone. `failure_speed_fraction = 1` is one pass at one
+//! speed. Measured on the default disc: 11016 N (59.7 / 36.6 % halves) in 71,420 steps,
+//! 9,320 of them redone, against 56,020 steps for one pass at 1 m/s; the speed study
+//! (both speeds scaled) gives 11016, 10644 and 10400 N, 5.9 % from the slowest where one
+//! speed gives 9.0 %. Not converged to the 2 % the fracture-fidelity issue asks: the
+//! strength keeps falling with the speed (the README's Brazilian status).
 //!
 //! **Failure census** ([`FailureCensus`]): at the peak, at the failure sample, and at the
 //! end, the node springs that have reached
@@ -131,6 +152,12 @@ pub struct BrazilianConfig {
     pub platen_gap_m: f64,
     /// Coulomb friction between the platens and the disc (module docs: *Platens*).
     pub platen_friction: f64,
+    /// Speed of the failure pass as a fraction of `platen_speed_m_s` (module docs:
+    /// *Two speeds*); 1 runs one pass at one speed.
+    pub failure_speed_fraction: f64,
+    /// The failure pass starts from the last state whose load reading was at most this
+    /// fraction of the first pass's peak (module docs: *Two speeds*).
+    pub slow_from_fraction: f64,
     /// Time step as a fraction of the stable estimate (when `time_step_s` is unset).
     pub time_step_fraction: f64,
     /// Fixed time step, s (overrides `time_step_fraction`).
@@ -179,6 +206,8 @@ impl Default for BrazilianConfig {
             platen_ramp_s: DEFAULT_PLATEN_RAMP_S,
             platen_gap_m: 0.0,
             platen_friction: DEFAULT_PLATEN_FRICTION,
+            failure_speed_fraction: DEFAULT_FAILURE_SPEED_FRACTION,
+            slow_from_fraction: DEFAULT_SLOW_FROM_FRACTION,
             time_step_fraction: 0.8,
             time_step_s: None,
             sample_every_steps: 20,
@@ -194,11 +223,14 @@ impl Default for BrazilianConfig {
     }
 }
 
-/// Default platen speed, m/s. Before the wall-history fix the speed study gave 10934, 10946
-/// and 10944 N at 1, ½ and ¼ m/s on the default disc (0.09 %); since the fix the disc
-/// crushes under the platens, and with G_IIc × 2 (where it splits) it gives 12950, 12082
-/// and 11526 N: 1 m/s is then too fast (the README's Brazilian status).
+/// Default platen speed of the first pass, m/s (module docs: *Two speeds*).
 pub const DEFAULT_PLATEN_SPEED_M_S: f64 = 1.0;
+/// Default failure-pass speed fraction (module docs: *Two speeds*).
+pub const DEFAULT_FAILURE_SPEED_FRACTION: f64 = 0.25;
+/// Default reading fraction the failure pass starts from (module docs: *Two speeds*).
+pub const DEFAULT_SLOW_FROM_FRACTION: f64 = 0.85;
+/// Curve samples between the first pass's snapshots (40 µm of approach at 1 m/s).
+const SNAPSHOT_EVERY_SAMPLES: usize = 25;
 /// Default platen friction (module docs: *Platens*).
 pub const DEFAULT_PLATEN_FRICTION: f64 = 0.3;
 /// Default load-cell window, m of platen approach (module docs: *Load reading*).
@@ -247,6 +279,20 @@ impl BrazilianConfig {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(invalid(key, v, "a finite value >= 0"));
             }
+        }
+        if !(self.failure_speed_fraction > 0.0 && self.failure_speed_fraction <= 1.0) {
+            return Err(invalid(
+                "failure_speed_fraction",
+                self.failure_speed_fraction,
+                "a value in (0, 1]",
+            ));
+        }
+        if !(self.slow_from_fraction > 0.0 && self.slow_from_fraction < 1.0) {
+            return Err(invalid(
+                "slow_from_fraction",
+                self.slow_from_fraction,
+                "a value in (0, 1)",
+            ));
         }
         if !(self.time_step_fraction > 0.0 && self.time_step_fraction <= 2.0) {
             return Err(invalid(
@@ -570,8 +616,17 @@ pub struct BrazilianResult {
     pub time_step_s: f64,
     /// The world's stable estimate, s.
     pub stable_time_step_s: f64,
-    /// Steps run.
+    /// Steps run, both passes (module docs: *Two speeds*).
     pub steps: u64,
+    /// Of `steps`, those of the first pass after the state the failure pass started from
+    /// (run, then discarded).
+    pub discarded_steps: u64,
+    /// Platen approach at which the failure pass started, m (`None`: one pass).
+    pub slowed_from_approach_m: Option<f64>,
+    /// Load reading there, N.
+    pub slowed_from_force_n: Option<f64>,
+    /// The first pass's peak reading, N (`None`: one pass).
+    pub first_pass_peak_force_n: Option<f64>,
     /// Wall-clock time of the stepping, s (not a result: for the speed figure).
     pub wall_time_s: f64,
     /// Every element at the end, projected on the disc plane (for the crack picture).
@@ -739,6 +794,47 @@ fn is_split(fractions: &[f64], split_fraction: f64) -> bool {
     fractions.len() >= 2 && fractions[1] >= split_fraction
 }
 
+/// The run's state between samples: what the failure pass restarts from (module docs:
+/// *Two speeds*).
+#[derive(Clone)]
+struct Pass {
+    world: World,
+    cell: LoadCell,
+    peak: f64,
+    peak_disp: f64,
+    ratio: f64,
+    peak_sample: f64,
+    census_at_peak: FailureCensus,
+    census_after_peak: Option<FailureCensus>,
+    failed: bool,
+    max_force: f64,
+    steps: u64,
+}
+
+impl Pass {
+    /// The load reading at the last sample (0 before the first).
+    fn reading(&self) -> f64 {
+        self.cell.readings.last().copied().unwrap_or(0.0)
+    }
+}
+
+/// Platen `w`'s velocity at `speed` towards the centre (0: the upper platen, moving −y).
+fn platen_velocity(w: usize, speed: f64) -> DVec3 {
+    DVec3::new(0.0, if w == 0 { -speed } else { speed }, 0.0)
+}
+
+/// The platen approach at the world's time: the two platens' displacements along y (their
+/// prescribed motions), less twice the gap, m.
+fn platen_approach_m(world: &World, cfg: &BrazilianConfig) -> f64 {
+    let t = world.time_s();
+    let moved: f64 = world
+        .walls()
+        .iter()
+        .map(|w| w.motion.state(t).1.y.abs())
+        .sum();
+    (moved - 2.0 * cfg.platen_gap_m).max(0.0)
+}
+
 /// Runs one Brazilian test. `on_sample(world, sample_index)` is called at every curve
 /// sample (e.g. to write VTK frames or report progress).
 pub fn run_brazilian(
@@ -747,54 +843,117 @@ pub fn run_brazilian(
 ) -> Result<BrazilianResult> {
     let stable = brazilian_stable_time_step_s(cfg)?;
     let dt = cfg.time_step_s.unwrap_or(cfg.time_step_fraction * stable);
-    let mut world = build_world(cfg, dt)?;
+    let world = build_world(cfg, dt)?;
     let elements = world.bodies().len();
     let masses = world.bodies().mass_kg.clone();
     let radius = 0.5 * cfg.diameter_m;
     cfg.backend.check(&world)?;
     let mut cpu = cfg.backend.create(cfg.threads)?;
-    let mut cell = LoadCell::new(cfg.load_window_m);
-    let (mut peak, mut peak_disp, mut ratio) = (0.0f64, 0.0, f64::NAN);
-    let mut peak_sample = 0.0f64;
-    let mut census_at_peak = census(&world, radius, 0.0, 0.0);
-    let mut census_after_peak: Option<FailureCensus> = None;
+    let census_at_peak = census(&world, radius, 0.0, 0.0);
+    let mut pass = Pass {
+        world,
+        cell: LoadCell::new(cfg.load_window_m),
+        peak: 0.0,
+        peak_disp: 0.0,
+        ratio: f64::NAN,
+        peak_sample: 0.0,
+        census_at_peak,
+        census_after_peak: None,
+        failed: false,
+        max_force: 0.0,
+        steps: 0,
+    };
     let started = Instant::now();
-    let mut steps = 0u64;
+    let two_speeds = cfg.failure_speed_fraction < 1.0;
+    // The first pass's states the failure pass may start from (module docs: *Two speeds*).
+    let mut snapshots: Vec<Pass> = if two_speeds {
+        vec![pass.clone()]
+    } else {
+        Vec::new()
+    };
+    let mut slowed: Option<(f64, f64, f64)> = None;
+    let mut discarded_steps = 0u64;
     let mut split = false;
-    let mut failed = false;
-    let mut max_force = 0.0f64;
     loop {
-        cpu.advance(&mut world, cfg.sample_every_steps as u64)?;
-        steps += cfg.sample_every_steps as u64;
-        let loads = world.take_wall_samples().unwrap_or_default();
+        cpu.advance(&mut pass.world, cfg.sample_every_steps as u64)?;
+        pass.steps += cfg.sample_every_steps as u64;
+        let loads = pass.world.take_wall_samples().unwrap_or_default();
         let force = match loads.as_slice() {
             [upper, lower] => 0.5 * (upper.force_n.y - lower.force_n.y),
             _ => 0.0,
         };
-        let approach =
-            (2.0 * cfg.platen_displacement_m(world.time_s()) - 2.0 * cfg.platen_gap_m).max(0.0);
-        let reading = cell.push(approach, force);
-        on_sample(&world, cell.curve.len() - 1);
-        let broken = world.bonds().is_some_and(|b| b.totals().broken_faces > 0);
-        if !failed {
-            peak_sample = peak_sample.max(force);
-            if reading > peak {
-                peak = reading;
-                peak_disp = approach;
-                let elastic = world.state().bond_energy_j;
-                ratio = world.kinetic_energy() / elastic.max(f64::MIN_POSITIVE);
-                census_at_peak = census(&world, radius, approach, reading);
-            } else if broken && reading < cfg.failure_drop_fraction * peak {
+        let approach = platen_approach_m(&pass.world, cfg);
+        let reading = pass.cell.push(approach, force);
+        on_sample(&pass.world, pass.cell.curve.len() - 1);
+        let broken = pass
+            .world
+            .bonds()
+            .is_some_and(|b| b.totals().broken_faces > 0);
+        if !pass.failed {
+            pass.peak_sample = pass.peak_sample.max(force);
+            if reading > pass.peak {
+                pass.peak = reading;
+                pass.peak_disp = approach;
+                let elastic = pass.world.state().bond_energy_j;
+                pass.ratio = pass.world.kinetic_energy() / elastic.max(f64::MIN_POSITIVE);
+                pass.census_at_peak = census(&pass.world, radius, approach, reading);
+            } else if broken && reading < cfg.failure_drop_fraction * pass.peak {
                 // The disc has failed: later force spikes (fragments rattling against
                 // the platens) are not its strength.
-                failed = true;
-                census_after_peak = Some(census(&world, radius, approach, reading));
+                pass.failed = true;
+                pass.census_after_peak = Some(census(&pass.world, radius, approach, reading));
+                if slowed.is_some() {
+                    // The peak is frozen: the rest (to the split) goes at the first speed.
+                    for w in 0..2 {
+                        pass.world.change_wall_speed(
+                            w,
+                            platen_velocity(w, cfg.platen_speed_m_s),
+                            cfg.platen_ramp_s,
+                        )?;
+                    }
+                }
             }
         }
-        max_force = max_force.max(force);
-        if failed && reading < cfg.stop_fraction * peak {
+        pass.max_force = pass.max_force.max(force);
+        if two_speeds && slowed.is_none() {
+            let below = cfg.slow_from_fraction * pass.peak;
+            if pass.failed {
+                // Rewind to the last state below the threshold and fail again, slower.
+                let from = snapshots
+                    .iter()
+                    .rposition(|p| p.reading() <= below)
+                    .unwrap_or(0);
+                let first_peak = pass.peak;
+                let mut resumed = snapshots.swap_remove(from);
+                snapshots.clear();
+                discarded_steps += pass.steps - resumed.steps;
+                resumed.steps = pass.steps;
+                for w in 0..2 {
+                    resumed.world.change_wall_speed(
+                        w,
+                        platen_velocity(w, cfg.platen_speed_m_s * cfg.failure_speed_fraction),
+                        cfg.platen_ramp_s,
+                    )?;
+                }
+                slowed = Some((
+                    platen_approach_m(&resumed.world, cfg),
+                    resumed.reading(),
+                    first_peak,
+                ));
+                pass = resumed;
+                continue;
+            }
+            if pass.cell.curve.len().is_multiple_of(SNAPSHOT_EVERY_SAMPLES) {
+                // Keep the latest snapshot at or below the threshold and all above it.
+                if let Some(k) = snapshots.iter().rposition(|p| p.reading() <= below) {
+                    snapshots.drain(..k);
+                }
+                snapshots.push(pass.clone());
+            }
+        }
+        if pass.failed && reading < cfg.stop_fraction * pass.peak {
             // A candidate stop: only a split disc is past its global peak.
-            split = is_split(&fragment_ranks(&world, &masses)?.0, cfg.split_fraction);
+            split = is_split(&fragment_ranks(&pass.world, &masses)?.0, cfg.split_fraction);
             if split {
                 break;
             }
@@ -803,6 +962,19 @@ pub fn run_brazilian(
             break;
         }
     }
+    let Pass {
+        world,
+        cell,
+        peak,
+        peak_disp,
+        ratio,
+        peak_sample,
+        census_at_peak,
+        census_after_peak,
+        max_force,
+        steps,
+        ..
+    } = pass;
     let wall_time_s = started.elapsed().as_secs_f64();
     if peak <= 0.0 {
         return Err(ValidationError::NoResult(format!(
@@ -864,6 +1036,10 @@ pub fn run_brazilian(
         time_step_s: dt,
         stable_time_step_s: stable,
         steps,
+        discarded_steps,
+        slowed_from_approach_m: slowed.map(|x| x.0),
+        slowed_from_force_n: slowed.map(|x| x.1),
+        first_pass_peak_force_n: slowed.map(|x| x.2),
         wall_time_s,
         curve,
         load_reading_n,

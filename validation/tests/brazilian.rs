@@ -55,6 +55,28 @@ fn small_disc_splits_past_its_peak() {
         .unwrap();
     assert!(r.load_reading_n[peak_at / 2] < r.peak_force_n);
     assert!(r.peak_sample_force_n >= r.peak_force_n);
+    // Two speeds (the default): the first pass failed, and the failure pass started from
+    // a state at most `slow_from_fraction` of its peak, before the reported peak, with
+    // the approach continuous (never decreasing along the curve).
+    let (first, from, at) = (
+        r.first_pass_peak_force_n.unwrap(),
+        r.slowed_from_approach_m.unwrap(),
+        r.slowed_from_force_n.unwrap(),
+    );
+    assert!(at <= cfg.slow_from_fraction * first, "{at} vs {first}");
+    assert!(from < r.peak_displacement_m);
+    assert!(r.discarded_steps > 0 && r.discarded_steps < r.steps);
+    assert!(r.curve.windows(2).all(|w| w[1].0 >= w[0].0));
+    let k = r.curve.partition_point(|c| c.0 <= from);
+    assert!(k > 0 && (r.load_reading_n[k - 1] - at).abs() <= 1e-9 * at.max(1.0));
+    // One speed: no second pass.
+    let one = BrazilianConfig {
+        failure_speed_fraction: 1.0,
+        ..cfg.clone()
+    };
+    let r1 = run_brazilian(&one, |_, _| {}).unwrap();
+    assert!(r1.first_pass_peak_force_n.is_none() && r1.discarded_steps == 0);
+    assert!(r1.split);
 }
 
 /// Bad input names its key: a disc too thin for its elements (`thickness_m`), a negative
@@ -95,6 +117,20 @@ fn bad_input_names_the_key() {
             .to_string()
             .contains("d_break")
     );
+    for (key, bad) in [
+        ("failure_speed_fraction", (0.0, 0.85)),
+        ("failure_speed_fraction", (1.5, 0.85)),
+        ("slow_from_fraction", (0.25, 1.0)),
+        ("slow_from_fraction", (0.25, f64::NAN)),
+    ] {
+        let c = BrazilianConfig {
+            failure_speed_fraction: bad.0,
+            slow_from_fraction: bad.1,
+            ..Default::default()
+        };
+        let err = c.validate().unwrap_err().to_string();
+        assert!(err.contains(key), "{key}: {err}");
+    }
     let still = BrazilianConfig {
         platen_speed_m_s: 0.0,
         ..Default::default()
@@ -160,6 +196,44 @@ fn similar_scaling_calibrates_past_the_plateau() {
     // The test is scaled with the material: the platen speed and the load window by s.
     assert!((c.platen_speed_m_s - cfg.platen_speed_m_s * s).abs() < 1e-12 * s);
     assert!((c.load_window_m - cfg.load_window_m * s).abs() < 1e-18);
+}
+
+/// σ_t is non-decreasing in σ̄ over 2–30 MPa (σ̄ alone, Table 1 otherwise) on the coarse
+/// 576-element disc, at the default two speeds: within 1e-9 relative (the runs are
+/// deterministic, so any fall is a real one). At σ̄ ≥ 12 MPa, above √(2 G_Ic K) =
+/// 10.2 MPa, every onset is the energy cap's (no tension onsets), so σ_t saturates; below,
+/// tension onsets are present. Measured (release, 2026-12-16): 3.66, 4.32, 5.99, 6.17,
+/// 6.17 and 6.17 MPa (the sweep example prints the same table).
+#[test]
+fn strength_is_monotone_in_the_bond_strength() {
+    let mut last = 0.0;
+    for sigma_mpa in [2.0, 4.0, 8.0, 12.0, 20.0, 30.0] {
+        let mut cfg = BrazilianConfig {
+            rings: 4,
+            layers: 2,
+            platen_speed_m_s: 1.0,
+            ..Default::default()
+        };
+        cfg.bond.normal_strength_pa = sigma_mpa * 1e6;
+        let r = run_brazilian(&cfg, |_, _| {}).unwrap();
+        assert!(
+            r.tensile_strength_pa >= last * (1.0 - 1e-9),
+            "σ̄ = {sigma_mpa} MPa: σ_t {} < {last}",
+            r.tensile_strength_pa
+        );
+        if sigma_mpa >= 12.0 {
+            assert_eq!(r.tension_onsets, 0, "σ̄ = {sigma_mpa} MPa: capped regime");
+            assert!(r.energy_cap_onsets > 0);
+        } else {
+            assert!(r.tension_onsets > 0, "σ̄ = {sigma_mpa} MPa");
+        }
+        assert!(
+            r.split,
+            "σ̄ = {sigma_mpa} MPa: {:?}",
+            r.largest_fragment_mass_fractions
+        );
+        last = r.tensile_strength_pa;
+    }
 }
 
 /// The calibrated configuration the CLI writes (`calibrated.toml`) reads back equal:

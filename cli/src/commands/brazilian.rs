@@ -200,6 +200,12 @@ fn summary_json(cfg: &BrazilianConfig, r: &BrazilianResult) -> serde_json::Value
         "normal_strength_pa": cfg.bond.normal_strength_pa,
         "platen_speed_m_s": cfg.platen_speed_m_s,
         "platen_ramp_s": cfg.platen_ramp_s,
+        "failure_speed_fraction": cfg.failure_speed_fraction,
+        "slow_from_fraction": cfg.slow_from_fraction,
+        "first_pass_peak_force_n": r.first_pass_peak_force_n,
+        "slowed_from_approach_m": r.slowed_from_approach_m,
+        "slowed_from_force_n": r.slowed_from_force_n,
+        "discarded_steps": r.discarded_steps,
     })
 }
 
@@ -391,6 +397,13 @@ pub fn run(args: &BrazilianArgs) -> Result<()> {
             world.state().step,
             &format!("t = {:.3} ms", world.time_s() * 1e3),
         );
+        // The failure pass restarts from an earlier state: its frames replace the first
+        // pass's from there on.
+        while frames.last().is_some_and(|(t, _)| *t >= world.time_s()) {
+            if let Some((_, name)) = frames.pop() {
+                out.remove(&name);
+            }
+        }
         if args.frame_every > 0 && k % args.frame_every == 0 && frame_error.is_none() {
             let name = format!("frame_{:05}.vtu", frames.len());
             let encoding = if args.ascii_vtu {
@@ -495,6 +508,21 @@ pub fn run(args: &BrazilianArgs) -> Result<()> {
         print_census("after the peak", c);
     }
     print_census("at the end", &r.census_at_end);
+    if let (Some(first), Some(from), Some(at)) = (
+        r.first_pass_peak_force_n,
+        r.slowed_from_approach_m,
+        r.slowed_from_force_n,
+    ) {
+        println!(
+            "two speeds: first pass at {} m/s peaked at {:.1} N; failure pass at {} m/s from {:.3} mm ({:.1} N); {} of the steps discarded",
+            cfg.platen_speed_m_s,
+            first,
+            cfg.platen_speed_m_s * cfg.failure_speed_fraction,
+            from * 1e3,
+            at,
+            r.discarded_steps
+        );
+    }
     println!(
         "{} elements, dt {:.3e} s (stable {:.3e} s), {} steps in {:.1} s: {:.3e} element-steps/s",
         r.elements,
