@@ -57,7 +57,8 @@
 //! platens instead of splitting (measured: 366 capped breaks in the platen zones at the peak,
 //! kinetic/elastic energy 0.69, no split by 8 mm). Capping `τ_c` instead keeps the
 //! compressive strengthening of Mohr-Coulomb, `√(2 G_IIc K_s/ρ) + μ_b|t_n|`; the default
-//! disc then splits (two fragments of 49 and 41 %, kinetic/elastic 3e-3 at the peak). Where
+//! disc then splits (two fragments of 49 and 41 %, kinetic/elastic 3e-3 at the peak;
+//! Table 1's β, 1 m/s). Where
 //! `t_n ≥ 0` nothing changes, so the pure-mode and B-K invariants hold as before. A spring
 //! capped under compression stores, beyond `G_c/ρ`, the elastic energy of its frictional
 //! reserve, `½(T_s,0² − τ_c,0²)/K_s`; it softens over `δ_f = ρ δ_0` and so dissipates

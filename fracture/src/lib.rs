@@ -79,7 +79,7 @@ pub use law::{
     OnsetMode, SpringEvent, SpringPhase, SpringResponse, SpringState, bilinear_damage,
     bk_toughness, energy_cap_reached, node_spring_response, onset_reached,
 };
-pub use material::{BondMaterial, MIN_SOFTENING_RATIO_DEFAULT, SpringLaw};
+pub use material::{BondMaterial, DEFAULT_DAMPING_BETA_S, MIN_SOFTENING_RATIO_DEFAULT, SpringLaw};
 /// WGSL source of the node-spring law (`node_spring_response` and its helpers, the
 /// `SpringLaw` / `SpringState` / `SpringResponse` structs), for the GPU backend to prepend
 /// to its bond kernel. Layouts: [`SpringLaw::to_wgsl_f32`], [`SpringState::to_wgsl_words`].

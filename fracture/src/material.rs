@@ -10,7 +10,8 @@ pub const MIN_SOFTENING_RATIO_DEFAULT: f64 = 1.0;
 
 /// Material parameters of the face bonds, SI units, keys as in a scenario file.
 ///
-/// Missing keys take the paper's Table 1 value ([`BondMaterial::paper_table1`]); unknown
+/// Missing keys take the paper's Table 1 value ([`BondMaterial::paper_table1`]), except β
+/// ([`DEFAULT_DAMPING_BETA_S`]); unknown
 /// keys are an error (a misspelt key must not silently fall back to a default).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -42,9 +43,26 @@ pub struct BondMaterial {
     pub min_softening_ratio: f64,
 }
 
+/// Default bond damping β of [`BondMaterial::default`], s (Table 1's 1e-5 otherwise).
+///
+/// The paper lists β = 1e-5 with no unit; read in seconds (f_d = β K A v, PHYSICS.md) it
+/// overdamps the elements' highest modes (ξ = βω/2 ≈ 9 on the default Brazilian disc) and
+/// makes the Brazilian strength depend on the platen speed with no affordable speed at
+/// which it settles: two-speed speed studies of the default disc gave 5.9 % at β = 1e-5 s
+/// against 1.55 % at 3e-6 s (1 to ¼ m/s, failure pass at ⅛), while at 1e-6 s the disc
+/// shatters after its failure (2614 fragments, unsplit). 3e-6 s (ξ ≈ 2.7 at the highest
+/// modes) is the one of the three measured values that both converges and splits. The
+/// paper's crusher scenarios keep Table 1's value explicitly.
+pub const DEFAULT_DAMPING_BETA_S: f64 = 3.0e-6;
+
 impl Default for BondMaterial {
+    /// Table 1 ([`BondMaterial::paper_table1`]) with β = [`DEFAULT_DAMPING_BETA_S`]: what
+    /// missing keys of a `[bond]` table take.
     fn default() -> Self {
-        Self::paper_table1()
+        Self {
+            damping_beta_s: DEFAULT_DAMPING_BETA_S,
+            ..Self::paper_table1()
+        }
     }
 }
 
@@ -262,13 +280,16 @@ mod tests {
         assert_eq!(law.k_s_pa_m, law.k_n_pa_m);
     }
 
-    /// TOML: partial tables take Table 1 defaults, unknown keys are rejected by name.
+    /// TOML: partial tables take Table 1 defaults (β: [`DEFAULT_DAMPING_BETA_S`]), unknown
+    /// keys are rejected by name.
     #[test]
     fn toml_round_trip_and_unknown_keys() {
         let m: BondMaterial = toml::from_str("normal_strength_pa = 8.0e6\nd_break = 0.95").unwrap();
         assert_eq!(m.normal_strength_pa, 8.0e6);
         assert_eq!(m.d_break, 0.95);
         assert_eq!(m.cohesion_pa, 30.0e6);
+        assert_eq!(m.damping_beta_s, DEFAULT_DAMPING_BETA_S);
+        assert_eq!(BondMaterial::paper_table1().damping_beta_s, 1.0e-5);
         let err = toml::from_str::<BondMaterial>("normal_strength = 8.0e6").unwrap_err();
         assert!(err.to_string().contains("normal_strength"), "{err}");
         let text = toml::to_string(&BondMaterial::paper_table1()).unwrap();

@@ -57,12 +57,10 @@
 //! strengths), so a dip of more than 10 % before the failure would freeze the peak too
 //! early.
 //!
-//! **Two speeds** (`failure_speed_fraction`, default ¼; `slow_from_fraction`, default
-//! 0.85). The strength depends on the platen speed: with the cohesive cap the default
-//! disc splits cleanly, and at one speed throughout it gives 11790, 11290 and 10821 N at
-//! 1, ½ and ¼ m/s (the coarse disc 9859, 9359, 9108, 8849 and 8679 N down to 1/16 m/s;
-//! with a tenth of Table 1's bond damping β it falls 1.8 % from ¼ to 1/16 m/s instead of
-//! 4.9 %, but the default disc then shatters after its failure). Mostly the failure
+//! **Two speeds** (`failure_speed_fraction`, default ⅛; `slow_from_fraction`, default
+//! 0.85). The strength depends on the platen speed. At Table 1's β = 1e-5 s and one speed
+//! throughout the default disc gave 11790, 11290 and 10821 N at 1, ½ and ¼ m/s (the
+//! coarse disc 9859, 9359, 9108, 8849 and 8679 N down to 1/16 m/s). Mostly the failure
 //! depends on the speed, the loading before it little: on the coarse disc the curves at 1
 //! and ¼ m/s differ by about 100 N from 0.6 mm of approach on (1.3–2.7 %), the peaks
 //! by 750 N (8 %). So the run loads the disc at `platen_speed_m_s` until it fails (the
@@ -73,11 +71,9 @@
 //! is read the platens go back to the first speed to the split. The curve is the second
 //! pass's from the restart on; `first_pass_peak_force_n`, `slowed_from_approach_m` and
 //! `discarded_steps` say what was redone. `failure_speed_fraction = 1` is one pass at one
-//! speed. Measured on the default disc: 11016 N (59.7 / 36.6 % halves) in 71,420 steps,
-//! 9,320 of them redone, against 56,020 steps for one pass at 1 m/s; the speed study
-//! (both speeds scaled) gives 11016, 10644 and 10400 N, 5.9 % from the slowest where one
-//! speed gives 9.0 %. Not converged to the 2 % the fracture-fidelity issue asks: the
-//! strength keeps falling with the speed (the README's Brazilian status).
+//! speed. With the default bond damping (β = 3e-6 s, [`krossa_fracture::DEFAULT_DAMPING_BETA_S`])
+//! the speed study (both speeds scaled) gives 10405, 10294 and 10246 N: 1.55 % from the
+//! slowest. At β = 1e-5 s, failure pass at ¼, it gave 11016, 10644 and 10400 N (5.9 %).
 //!
 //! **Failure census** ([`FailureCensus`]): at the peak, at the failure sample, and at the
 //! end, the node springs that have reached
@@ -93,13 +89,12 @@
 //!
 //! **Time step.** `time_step_fraction` (0.8) × the world's stable estimate (contact and
 //! bond stiffness, and the damped limit of the bond springs' viscous damping), unless
-//! `time_step_s` is given. The damped limit governs this disc: Table 1's β = 1e-5 s
-//! overdamps its elements' highest modes (ξ = β ω / 2 ≈ 9), where an explicit step is
-//! stable only below (2/ω)(√(1 + ξ²) − ξ) ≈ 0.11/ω, not the 0.17/ω of the undamped rule.
-//! Before the estimate held it, the default step (6.87e-8 s, now 4.07e-8 s) was past
-//! that limit: 801 springs reached onset by 0.4 mm of platen approach, a tenth of the
-//! way to the peak, and the strength drifted with the platen speed (10556, 9931 and
-//! 9596 N at 1, ½ and ¼ m/s).
+//! `time_step_s` is given. The damped limit governs this disc: β overdamps its elements'
+//! highest modes (ξ = β ω / 2 ≈ 9 at Table 1's 1e-5 s, ≈ 2.7 at the default 3e-6 s),
+//! where an explicit step is stable only below (2/ω)(√(1 + ξ²) − ξ), not the 0.17/ω of
+//! the undamped rule: 4.07e-8 s at 1e-5 s, 6.87e-8 s at 3e-6 s. Before the estimate held
+//! it, the step at 1e-5 s (6.87e-8 s) was past that limit: 801 springs reached onset by
+//! 0.4 mm of platen approach, a tenth of the way to the peak.
 //!
 //! **Local damping** (`local_damping`, α; default 0, off): Cundall's non-viscous damping
 //! of the bodies ([`krossa_dem::DemConfig::local_damping`]), the usual tool of
@@ -142,7 +137,8 @@ pub struct BrazilianConfig {
     pub density_kg_m3: f64,
     /// Rock Young's modulus for contacts E_g, Pa.
     pub rock_young_modulus_pa: f64,
-    /// Bond material (the paper's Table 1 by default).
+    /// Bond material (the paper's Table 1 with β = 3e-6 s by default:
+    /// [`krossa_fracture::DEFAULT_DAMPING_BETA_S`]).
     pub bond: BondMaterial,
     /// Speed of each platen towards the centre after the ramp, m/s.
     pub platen_speed_m_s: f64,
@@ -201,7 +197,7 @@ impl Default for BrazilianConfig {
             dilation_radius_m: 0.5e-3,
             density_kg_m3: 2700.0,
             rock_young_modulus_pa: 76e9,
-            bond: BondMaterial::paper_table1(),
+            bond: BondMaterial::default(),
             platen_speed_m_s: DEFAULT_PLATEN_SPEED_M_S,
             platen_ramp_s: DEFAULT_PLATEN_RAMP_S,
             platen_gap_m: 0.0,
@@ -226,7 +222,7 @@ impl Default for BrazilianConfig {
 /// Default platen speed of the first pass, m/s (module docs: *Two speeds*).
 pub const DEFAULT_PLATEN_SPEED_M_S: f64 = 1.0;
 /// Default failure-pass speed fraction (module docs: *Two speeds*).
-pub const DEFAULT_FAILURE_SPEED_FRACTION: f64 = 0.25;
+pub const DEFAULT_FAILURE_SPEED_FRACTION: f64 = 0.125;
 /// Default reading fraction the failure pass starts from (module docs: *Two speeds*).
 pub const DEFAULT_SLOW_FROM_FRACTION: f64 = 0.85;
 /// Curve samples between the first pass's snapshots (40 µm of approach at 1 m/s).

@@ -202,8 +202,8 @@ fn similar_scaling_calibrates_past_the_plateau() {
 /// 576-element disc, at the default two speeds: within 1e-9 relative (the runs are
 /// deterministic, so any fall is a real one). At σ̄ ≥ 12 MPa, above √(2 G_Ic K) =
 /// 10.2 MPa, every onset is the energy cap's (no tension onsets), so σ_t saturates; below,
-/// tension onsets are present. Measured (release, 2026-12-16): 3.66, 4.32, 5.99, 6.17,
-/// 6.17 and 6.17 MPa (the sweep example prints the same table).
+/// tension onsets are present; every disc splits. Measured (release, 2026-12-16): 3.63,
+/// 4.20, 5.70, 5.95, 5.95 and 5.95 MPa (the sweep example prints the same table).
 #[test]
 fn strength_is_monotone_in_the_bond_strength() {
     let mut last = 0.0;
