@@ -399,7 +399,8 @@ impl BrazilianConfig {
         Ok(())
     }
 
-    /// The displacement of one platen at time `t`, m (the ramped motion).
+    /// The displacement of one platen at time `t`, m, at `platen_speed_m_s` after its ramp (the
+    /// first pass; the run itself reads the walls' motions, which the failure pass changes).
     pub fn platen_displacement_m(&self, t: f64) -> f64 {
         let ramp = self.platen_ramp_s;
         if t < ramp {
@@ -637,7 +638,8 @@ impl BrazilianResult {
     }
 }
 
-fn platen(y: f64, half: f64, cfg: &BrazilianConfig, name: &str) -> Result<Wall> {
+/// Platen `w` (0: upper, 1: lower; [`platen_velocity`]) at height `y`.
+fn platen(w: usize, y: f64, half: f64, cfg: &BrazilianConfig, name: &str) -> Result<Wall> {
     let v = |x: f64, z: f64| DVec3::new(x, y, z);
     let vertices = vec![
         v(-half, -half),
@@ -656,7 +658,7 @@ fn platen(y: f64, half: f64, cfg: &BrazilianConfig, name: &str) -> Result<Wall> 
         mesh: WallMesh::new(vertices, triangles)?,
         dilation_radius_m: 0.0,
         motion: WallMotion::RampedTranslation {
-            velocity_m_s: DVec3::new(0.0, -y.signum() * cfg.platen_speed_m_s, 0.0),
+            velocity_m_s: platen_velocity(w, cfg.platen_speed_m_s),
             ramp_s: cfg.platen_ramp_s,
         },
         reference_point_m: DVec3::new(0.0, y, 0.0),
@@ -677,8 +679,8 @@ fn build_world(cfg: &BrazilianConfig, dt: f64) -> Result<World> {
     let y_min = core_y.fold(f64::INFINITY, f64::min) - cfg.dilation_radius_m;
     let half = cfg.diameter_m.max(cfg.thickness_m);
     let walls = vec![
-        platen(y_max + cfg.platen_gap_m, half, cfg, "upper_platen")?,
-        platen(y_min - cfg.platen_gap_m, half, cfg, "lower_platen")?,
+        platen(0, y_max + cfg.platen_gap_m, half, cfg, "upper_platen")?,
+        platen(1, y_min - cfg.platen_gap_m, half, cfg, "lower_platen")?,
     ];
     let dem = DemConfig {
         time_step_s: dt,
@@ -819,6 +821,15 @@ fn platen_velocity(w: usize, speed: f64) -> DVec3 {
     DVec3::new(0.0, if w == 0 { -speed } else { speed }, 0.0)
 }
 
+/// Changes both platens' speed towards the centre to `speed`, linearly over
+/// `platen_ramp_s` from now on.
+fn set_platen_speed(world: &mut World, cfg: &BrazilianConfig, speed: f64) -> Result<()> {
+    for w in 0..2 {
+        world.change_wall_speed(w, platen_velocity(w, speed), cfg.platen_ramp_s)?;
+    }
+    Ok(())
+}
+
 /// The platen approach at the world's time: the two platens' displacements along y (their
 /// prescribed motions), less twice the gap, m.
 fn platen_approach_m(world: &World, cfg: &BrazilianConfig) -> f64 {
@@ -900,13 +911,7 @@ pub fn run_brazilian(
                 pass.census_after_peak = Some(census(&pass.world, radius, approach, reading));
                 if slowed.is_some() {
                     // The peak is frozen: the rest (to the split) goes at the first speed.
-                    for w in 0..2 {
-                        pass.world.change_wall_speed(
-                            w,
-                            platen_velocity(w, cfg.platen_speed_m_s),
-                            cfg.platen_ramp_s,
-                        )?;
-                    }
+                    set_platen_speed(&mut pass.world, cfg, cfg.platen_speed_m_s)?;
                 }
             }
         }
@@ -924,13 +929,11 @@ pub fn run_brazilian(
                 snapshots.clear();
                 discarded_steps += pass.steps - resumed.steps;
                 resumed.steps = pass.steps;
-                for w in 0..2 {
-                    resumed.world.change_wall_speed(
-                        w,
-                        platen_velocity(w, cfg.platen_speed_m_s * cfg.failure_speed_fraction),
-                        cfg.platen_ramp_s,
-                    )?;
-                }
+                set_platen_speed(
+                    &mut resumed.world,
+                    cfg,
+                    cfg.platen_speed_m_s * cfg.failure_speed_fraction,
+                )?;
                 slowed = Some((
                     platen_approach_m(&resumed.world, cfg),
                     resumed.reading(),
