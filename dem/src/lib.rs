@@ -31,7 +31,9 @@
 //!    chunks of pairs, gathered per body in pair order), then the
 //!    face-bond forces of `krossa-fracture` ([`World::add_bonded_rock`]): bonded element
 //!    pairs have no contact; a pair whose face bond broke enters the contact pair list at
-//!    the next step (its elements are then ~δ_f apart, so nothing is missed);
+//!    the next step after its face is released (open, so the Hertz overlap starts from
+//!    zero, or moved too far for its springs; until then its broken springs push, see
+//!    `krossa_fracture`'s *Closed cracks*);
 //! 5. half kick with the new forces.
 //!
 //! Wear: each step, every body-wall feature contact adds F_n |v_slip| dt to the

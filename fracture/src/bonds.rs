@@ -18,8 +18,20 @@
 //! added to the element forces sequentially in face order. The result is bit-identical
 //! whatever the thread count.
 //!
+//! **Release.** A broken face stays off the contact list while it is closed: its springs
+//! push in compression (the law's *Closed cracks*). It is *released* to the contact law
+//! when, evaluated broken, every spring is open (`u_n ≥ 0`, to round-off: the faces have
+//! separated and the Hertz overlap starts from zero), or the faces have moved so far that
+//! the springs no longer describe them: a spring's relative displacement |u| above ½√A_i
+//! (half a node patch), or the two rotated face normals more than 30° apart. Before the
+//! last two, a broken face of the coarse disc at σ̄ = 2 MPa that had flown apart while
+//! tilting (one spring never open) read a centimetre-scale "compression" along its flipped
+//! mean normal: 15.7 J of spring energy appeared in one sample, where the platens had done
+//! 10.5 J of work in all. A released face is no longer evaluated.
+//!
 //! **Invariant:** a face bond is broken exactly when its three springs are; an element
-//! pair is bonded (no contact between them) while their face bond is not broken.
+//! pair is bonded (no contact between them) while their face bond is not released, and
+//! only a broken face is released.
 
 use glam::{DQuat, DVec3};
 use krossa_geometry::{TetMesh, face_adjacency};
@@ -32,6 +44,14 @@ use crate::material::SpringLaw;
 
 /// Below this many faces the force routine runs on the calling thread.
 pub const PARALLEL_MIN_FACES: usize = 2048;
+
+/// A spring counts as open for the release when `u_n ≥ −OPEN_TOLERANCE_M` (1 pm: round-off
+/// of a pure slide, not a compression).
+pub const OPEN_TOLERANCE_M: f64 = 1e-12;
+
+/// Cosine of the largest tilt between a face's two rotated normals (30°) before its
+/// springs no longer describe it (module docs: *Release*).
+pub const RELEASE_TILT_COS: f64 = 0.866_025_403_784_438_6;
 
 /// Marks an element face slot with no bond (a boundary face, or an element of no rock).
 pub const NO_FACE: u32 = u32::MAX;
@@ -96,6 +116,8 @@ pub struct BondStepReport {
     pub energy_cap_onsets: u32,
     /// Springs broken by reaching `D_break`.
     pub damage_breaks: u32,
+    /// Faces released to the contact law in this call (module docs: *Release*), ascending.
+    pub released_faces: Vec<u32>,
     /// Faces whose last spring broke in this call, ascending.
     pub broken_faces: Vec<u32>,
     /// Elastic energy stored in all springs after the call, J.
@@ -127,6 +149,9 @@ struct FaceOut {
     torque_b: DVec3,
     energy_j: f64,
     events: [(SpringEvent, OnsetMode); 3],
+    /// Every spring open (`u_n ≥ 0`) or one slid more than √A_i: a broken face may be
+    /// released.
+    releasable: bool,
 }
 
 /// All face bonds of a set of rocks, with their damage state.
@@ -139,6 +164,10 @@ pub struct BondSet {
     faces: Vec<FaceBond>,
     springs: Vec<[SpringState; 3]>,
     face_broken: Vec<bool>,
+    /// Per face, whether it was released to the contact law (module docs: *Release*).
+    /// Missing entries (a checkpoint from before the release) read as `face_broken`.
+    #[serde(default)]
+    face_released: Vec<bool>,
     element_faces: Vec<[u32; 4]>,
     element_vertices_body: Vec<[DVec3; 4]>,
     element_in_rock: Vec<bool>,
@@ -157,6 +186,7 @@ impl PartialEq for BondSet {
             && self.faces == other.faces
             && self.springs == other.springs
             && self.face_broken == other.face_broken
+            && (0..self.faces.len()).all(|f| self.is_face_released(f) == other.is_face_released(f))
             && self.element_faces == other.element_faces
             && self.element_vertices_body == other.element_vertices_body
             && self.element_in_rock == other.element_in_rock
@@ -177,6 +207,7 @@ impl BondSet {
             faces: Vec::new(),
             springs: Vec::new(),
             face_broken: Vec::new(),
+            face_released: Vec::new(),
             element_faces: Vec::new(),
             element_vertices_body: Vec::new(),
             element_in_rock: Vec::new(),
@@ -311,7 +342,9 @@ impl BondSet {
         }
         set.springs
             .resize(set.faces.len(), [SpringState::default(); 3]);
+        set.sync_released();
         set.face_broken.resize(set.faces.len(), false);
+        set.face_released.resize(set.faces.len(), false);
         Ok(())
     }
 
@@ -338,6 +371,21 @@ impl BondSet {
     /// Whether face `f` is broken (all three springs broken).
     pub fn is_face_broken(&self, face: usize) -> bool {
         self.face_broken[face]
+    }
+
+    /// Whether face `f` was released to the contact law (module docs: *Release*).
+    pub fn is_face_released(&self, face: usize) -> bool {
+        match self.face_released.get(face) {
+            Some(&r) => r,
+            None => self.face_broken.get(face).copied().unwrap_or(false),
+        }
+    }
+
+    /// Fills the release flags a checkpoint from before them lacks (as broken).
+    fn sync_released(&mut self) {
+        let n = self.face_released.len().min(self.face_broken.len());
+        let missing: Vec<bool> = self.face_broken[n..].to_vec();
+        self.face_released.extend(missing);
     }
 
     /// Bond index of each of element `e`'s four faces (slot k: the face opposite corner
@@ -375,8 +423,9 @@ impl BondSet {
         self.totals
     }
 
-    /// Whether elements `a` and `b` share an unbroken face bond (the contact filter:
-    /// bonded pairs have no contact). At most four look-ups; false for ids out of range.
+    /// Whether elements `a` and `b` share a face bond not released to the contact law
+    /// (the contact filter: bonded pairs, and pairs across a closed crack, have no
+    /// contact). At most four look-ups; false for ids out of range.
     #[inline]
     pub fn is_bonded(&self, a: u32, b: u32) -> bool {
         let Some(slots) = self.element_faces.get(a as usize) else {
@@ -385,7 +434,8 @@ impl BondSet {
         slots.iter().any(|&f| {
             f != NO_FACE && {
                 let face = &self.faces[f as usize];
-                (face.elements[0] == b || face.elements[1] == b) && !self.face_broken[f as usize]
+                (face.elements[0] == b || face.elements[1] == b)
+                    && !self.is_face_released(f as usize)
             }
         })
     }
@@ -408,20 +458,19 @@ impl BondSet {
             .fold(0.0, f64::max)
     }
 
-    /// Per element, the sum of `max(K_n, K_s) · A_i` over its unbroken springs, N/m: the
+    /// Per element, the sum of `max(K_n, K_s) · A_i` over the springs of its faces not
+    /// released (a broken spring of a closed face pushes with K_n), N/m: the
     /// translational stiffness the bonds add to the element (springs in parallel), for the
     /// stable step `dt_c ≈ 0.17 sqrt(m / k)`.
     pub fn element_stiffness_n_m(&self) -> Vec<f64> {
         let k = self.law.max_stiffness_pa_m();
         let mut out = vec![0.0; self.element_faces.len()];
         for (f, (face, springs)) in self.faces.iter().zip(&self.springs).enumerate() {
-            if self.is_face_retired(f) {
+            if self.is_face_retired(f) || self.is_face_released(f) {
                 continue;
             }
-            let intact = springs
-                .iter()
-                .filter(|s| s.phase != SpringPhase::Broken)
-                .count() as f64;
+            // A broken spring of a closed face still pushes with K_n.
+            let intact = springs.len() as f64;
             let kf = k * face.node_area_m2 * intact;
             out[face.elements[0] as usize] += kf;
             out[face.elements[1] as usize] += kf;
@@ -439,7 +488,8 @@ impl BondSet {
     /// states, the faces that broke since (in the order they broke), and the running
     /// totals. The same bookkeeping as [`Self::accumulate`]'s, checked: a face listed as
     /// broken must have three broken springs and not be broken already, and every face
-    /// whose springs all broke must be listed.
+    /// whose springs all broke must be listed; a face listed as released must be broken
+    /// (before or now) and not released already.
     ///
     /// # Errors
     /// [`FractureError::StateLength`] when `springs` does not have one entry per face;
@@ -449,6 +499,7 @@ impl BondSet {
         &mut self,
         springs: Vec<[SpringState; 3]>,
         newly_broken: &[u32],
+        newly_released: &[u32],
         totals: BondTotals,
     ) -> Result<()> {
         if springs.len() != self.faces.len() {
@@ -476,8 +527,27 @@ impl BondSet {
                 "face {f} has three broken springs but is not listed as broken"
             )));
         }
+        self.sync_released();
+        let mut released = vec![false; self.faces.len()];
+        for &f in newly_released {
+            let fi = f as usize;
+            if fi >= self.faces.len()
+                || self.is_face_released(fi)
+                || released[fi]
+                || !(self.face_broken[fi] || listed[fi])
+            {
+                return Err(FractureError::InvalidInput(format!(
+                    "face {f} is listed as newly released but is not broken, or is released \
+                     already (or is listed twice)"
+                )));
+            }
+            released[fi] = true;
+        }
         for &f in newly_broken {
             self.face_broken[f as usize] = true;
+        }
+        for &f in newly_released {
+            self.face_released[f as usize] = true;
         }
         self.springs = springs;
         self.totals = totals;
@@ -518,26 +588,33 @@ impl BondSet {
         let law = self.law;
         self.scratch.resize(self.faces.len(), FaceOut::default());
         self.retired.resize(self.faces.len(), false);
+        self.sync_released();
         if self.faces.len() >= PARALLEL_MIN_FACES {
             self.faces
                 .par_iter()
                 .zip(self.springs.par_iter_mut())
-                .zip(self.scratch.par_iter_mut().zip(self.retired.par_iter()))
-                .for_each(|((face, springs), (out, &retired))| {
-                    *out = if retired {
+                .zip(
+                    self.scratch
+                        .par_iter_mut()
+                        .zip(self.retired.par_iter().zip(self.face_released.par_iter())),
+                )
+                .for_each(|((face, springs), (out, (&retired, &released)))| {
+                    // Retired and released faces are not evaluated.
+                    *out = if retired || released {
                         FaceOut::default()
                     } else {
                         face_response(&law, face, springs, bodies)
                     };
                 });
         } else {
-            for ((face, springs), (out, &retired)) in self
-                .faces
-                .iter()
-                .zip(self.springs.iter_mut())
-                .zip(self.scratch.iter_mut().zip(&self.retired))
+            for ((face, springs), (out, (&retired, &released))) in
+                self.faces.iter().zip(self.springs.iter_mut()).zip(
+                    self.scratch
+                        .iter_mut()
+                        .zip(self.retired.iter().zip(&self.face_released)),
+                )
             {
-                *out = if retired {
+                *out = if retired || released {
                     FaceOut::default()
                 } else {
                     face_response(&law, face, springs, bodies)
@@ -573,6 +650,11 @@ impl BondSet {
                 self.face_broken[f] = true;
                 report.broken_faces.push(f as u32);
             }
+            let evaluated = !self.retired[f] && !self.face_released[f];
+            if evaluated && self.face_broken[f] && out.releasable {
+                self.face_released[f] = true;
+                report.released_faces.push(f as u32);
+            }
         }
         self.totals.onsets += u64::from(report.onsets);
         self.totals.damage_breaks += u64::from(report.damage_breaks);
@@ -598,10 +680,19 @@ fn face_response(
         bodies.angular_velocities_rad_s[b],
     );
     let na = qa * face.normal_a;
-    let sum = na + qb * face.normal_b;
+    let nb = qb * face.normal_b;
+    let sum = na + nb;
     // Antiparallel rotated normals (a 180° relative turn) leave no mean: keep a's.
     let n = sum.try_normalize().unwrap_or(na);
-    let mut out = FaceOut::default();
+    let mut out = FaceOut {
+        releasable: true,
+        ..FaceOut::default()
+    };
+    // Moved apart by half a node patch, or tilted by more than 30°: the node pairs no
+    // longer face each other (module docs: *Release*).
+    let moved2 = 0.25 * face.node_area_m2;
+    let mut open = true;
+    let mut moved = na.dot(nb) < RELEASE_TILT_COS;
     for (k, spring) in springs.iter_mut().enumerate() {
         let ra = qa * face.points_a_m[k];
         let rb = qb * face.points_b_m[k];
@@ -609,11 +700,11 @@ fn face_response(
         let vrel = (vb + wb.cross(rb)) - (va + wa.cross(ra));
         let u_n = u.dot(n);
         let v_n = vrel.dot(n);
-        let resp = node_spring_response(law, spring, u_n, u - n * u_n, v_n, vrel - n * v_n);
+        let u_s = u - n * u_n;
+        open &= u_n >= -OPEN_TOLERANCE_M;
+        moved |= u.length_squared() > moved2;
+        let resp = node_spring_response(law, spring, u_n, u_s, v_n, vrel - n * v_n);
         out.events[k] = (resp.event, resp.onset);
-        if resp.event == SpringEvent::Broken {
-            continue;
-        }
         let force = (n * resp.t_n_pa + resp.t_s_pa) * face.node_area_m2;
         out.force_a += force;
         out.torque_a += ra.cross(force);
@@ -621,5 +712,7 @@ fn face_response(
         out.torque_b -= rb.cross(force);
         out.energy_j += resp.energy_j_m2 * face.node_area_m2;
     }
+    // Without closed cracks every broken face goes to the contact law at once.
+    out.releasable = open || moved || !law.closed_cracks;
     out
 }

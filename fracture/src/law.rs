@@ -18,7 +18,9 @@
 //! - softening: `D = δ_f(δ_max − δ_0) / (δ_max(δ_f − δ_0))`, clamped to `[0, 1]`, never
 //!   decreasing; `t = (1 − D) K u` (secant), except a closing normal part `u_n < 0`, which
 //!   keeps `K_n u_n`; no damping once softening has begun ("damping while intact");
-//! - broken when `D ≥ D_break`: zero traction from then on.
+//! - broken when `D ≥ D_break`: no tension and no shear from then on; closed (`u_n < 0`)
+//!   it still pushes, `t_n = K_n u_n`, undamped, until its face is released to the
+//!   contact law (*Closed cracks*, below; the release is [`crate::BondSet`]'s).
 //!
 //! **`T_0` choice.** PHYSICS.md writes `T_0 = sqrt(⟨t_n⟩² + |t_s|²)`. We use the traction
 //! that is work-conjugate to the effective opening, `T_0 = 2 W_0 / δ_0` with `W_0` the
@@ -69,8 +71,31 @@
 //! (0.08% for the paper's mode I, 2% for a ductile δ_f/δ_0 = 18); `D_break = 1` releases
 //! `G_c` exactly.
 //!
+//! **Closed cracks.** A face that breaks while compressed used to hand its compression to
+//! the contact law at once: the pair, no longer bonded, became a Hertz contact (E* of the
+//! rock, 40.5 GPa for 76 GPa) at the overlap the bond springs had been compressed to. The
+//! bonds are far softer (K_n = E_b/(2 r_d) = 2.6e11 Pa/m: a face of 15 mm² at 15 MPa
+//! compression closes by 58 µm and carries 225 N) than Hertz at that overlap (six vertex
+//! contacts of 530 N each), so every such break added elastic energy, about ten times the
+//! spring's: on the default disc scaled to σ̄ = 4.5 MPa the elements' kinetic energy grew
+//! to 600 J where the platens had done 10 J of work, and the disc shattered into 2,560
+//! pieces; with the contacts of broken faces switched off the same run stayed bounded.
+//! So a broken spring keeps the intact spring's compression (no force jump at the break)
+//! and the pair stays off the contact list until its face opens (every spring at
+//! `u_n ≥ 0`, where the Hertz overlap is zero and the hand-over is continuous) or moves so
+//! far that its springs no longer describe it (half a node patch, or a 30° tilt); then
+//! [`crate::BondSet`] releases the face to the contact law and no longer evaluates it. A
+//! closed broken face carries no shear: friction on a closed crack starts with the contact
+//! law at the release. `[bond] closed_cracks = false` keeps the old hand-over at the break
+//! (the law then returns no traction for a broken spring): the paper's crusher scenarios
+//! set it, since in their chamber (bond stiffness / 10) the closed-crack springs, far
+//! softer than the Hertz contact, let crushed elements sink into each other and the later
+//! hand-over ejected some from the machine (the demo lost 1 and 3 elements, 0 before).
+//! That is a gap: a contact law consistent with the bonds for formerly bonded pairs would
+//! close it.
+//!
 //! **Invariant:** the damage of a spring never decreases, and a broken spring stays broken
-//! with zero traction.
+//! with no tension and no shear traction.
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -258,6 +283,26 @@ pub fn energy_cap_reached(law: &SpringLaw, twice_w_n: f64, twice_w_s: f64) -> bo
         && w_rho >= bk_toughness(law, twice_w_s / twice_w)
 }
 
+/// A broken spring: no tension, no shear; closed (`u_n < 0`) it pushes as the intact
+/// spring does, `t_n = K_n u_n`, undamped (module docs: *Closed cracks*).
+#[inline]
+fn broken_response(
+    law: &SpringLaw,
+    u_n: f64,
+    event: SpringEvent,
+    onset: OnsetMode,
+) -> SpringResponse {
+    let closed = if law.closed_cracks { u_n.min(0.0) } else { 0.0 };
+    let t_n = law.k_n_pa_m * closed;
+    SpringResponse {
+        t_n_pa: t_n,
+        t_s_pa: DVec3::ZERO,
+        energy_j_m2: 0.5 * t_n * closed,
+        event,
+        onset,
+    }
+}
+
 /// Evaluates one node spring and advances its state.
 ///
 /// `u_n`, `u_s`: relative displacement of `b`'s material point from `a`'s, normal part
@@ -273,7 +318,7 @@ pub fn node_spring_response(
     v_s: DVec3,
 ) -> SpringResponse {
     if state.phase == SpringPhase::Broken {
-        return SpringResponse::default();
+        return broken_response(law, u_n, SpringEvent::None, OnsetMode::None);
     }
     let k_n = law.k_n_pa_m;
     let k_s = law.k_s_pa_m;
@@ -332,11 +377,7 @@ pub fn node_spring_response(
     }
     if state.damage >= law.d_break {
         state.phase = SpringPhase::Broken;
-        return SpringResponse {
-            event: SpringEvent::Broken,
-            onset: onset_now,
-            ..SpringResponse::default()
-        };
+        return broken_response(law, u_n, SpringEvent::Broken, onset_now);
     }
     let keep = 1.0 - state.damage;
     let t_n = if u_n < 0.0 {

@@ -13,7 +13,7 @@ struct SpringLaw {
     damping_beta: f32,      // s
     d_break: f32,
     min_softening_ratio: f32,
-    _pad0: f32,
+    closed_cracks: f32,     // 1: broken springs push while closed (law.rs), 0: they do not
 }
 
 struct SpringState {
@@ -78,8 +78,15 @@ fn energy_cap_reached(law: SpringLaw, twice_w_n: f32, twice_w_s: f32) -> bool {
         && w_rho >= bk_toughness(law, twice_w_s / twice_w);
 }
 
-fn zero_response(event: u32, onset: u32) -> SpringResponse {
-    return SpringResponse(vec3<f32>(0.0), 0.0, 0.0, event, onset);
+// A broken spring (law.rs `broken_response`): no tension, no shear; closed, it pushes
+// as the intact spring does, undamped.
+fn broken_response(law: SpringLaw, u_n: f32, event: u32, onset: u32) -> SpringResponse {
+    var closed = min(u_n, 0.0);
+    if (law.closed_cracks == 0.0) {
+        closed = 0.0;
+    }
+    let t_n = law.k_n * closed;
+    return SpringResponse(vec3<f32>(0.0), t_n, 0.5 * t_n * closed, event, onset);
 }
 
 fn node_spring_response(
@@ -91,7 +98,7 @@ fn node_spring_response(
     v_s: vec3<f32>,
 ) -> SpringResponse {
     if ((*state).phase == PHASE_BROKEN) {
-        return zero_response(EVENT_NONE, ONSET_NONE);
+        return broken_response(law, u_n, EVENT_NONE, ONSET_NONE);
     }
     let k_n = law.k_n;
     let k_s = law.k_s;
@@ -147,7 +154,7 @@ fn node_spring_response(
     }
     if ((*state).damage >= law.d_break) {
         (*state).phase = PHASE_BROKEN;
-        return zero_response(EVENT_BROKEN, onset_now);
+        return broken_response(law, u_n, EVENT_BROKEN, onset_now);
     }
     let keep = 1.0 - (*state).damage;
     var t_n = keep * k_n * u_n;

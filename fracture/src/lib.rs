@@ -25,10 +25,17 @@
 //! onsets at `√(2 G_IIc K_s/ρ) + μ_b|t_n|` (the law's module docs give the reasoning and
 //! the Brazilian measurement behind it). Each onset records its cause ([`OnsetMode`]).
 //!
-//! **Invariant:** damage never decreases; a broken spring carries no force.
+//! **Closed cracks.** A broken spring carries no tension and no shear, but closed it pushes
+//! as the intact spring did, and its face stays off the contact list until it opens or
+//! moves too far for its springs ([`BondSet`]'s *Release*): handing a compressed face to the
+//! Hertz contact at once made energy (the contact is ten times stiffer than the bonds at
+//! that overlap; the law's module docs give the measurement).
+//!
+//! **Invariant:** damage never decreases; a broken spring carries no tension and no shear.
 //!
 //! **Invariant:** a face bond is broken exactly when its three springs are, and two elements
-//! are [`BondSet::is_bonded`] (no contact between them) until then.
+//! are [`BondSet::is_bonded`] (no contact between them) until it is released, which only a
+//! broken face is.
 //!
 //! **Invariant:** [`BondSet::accumulate`] is bit-identical whatever the thread count (per-face
 //! records reduced in face order).
@@ -47,7 +54,7 @@
 //! `krossa-dem` wires this crate in: `World::add_bonded_rock` (a mesh becomes bonded
 //! elements), `World::break_rock` (the breakable trigger for a rigid body), bond forces in
 //! every force evaluation, bonded pairs filtered out of the contact candidates
-//! ([`BondSet::is_bonded`]), broken faces re-admitted to contact, bond stiffness in the
+//! ([`BondSet::is_bonded`]), released faces re-admitted to contact, bond stiffness in the
 //! stable step. By hand:
 //!
 //! ```text

@@ -41,6 +41,11 @@ pub struct BondMaterial {
     /// cap that replaces snap-back; see the law's docs): it never stores more than it may
     /// dissipate.
     pub min_softening_ratio: f64,
+    /// Whether a face that breaks closed keeps pushing through its springs until it opens
+    /// (the law's *Closed cracks*; default `true`). `false` hands every broken face to the
+    /// contact law at once, as before: the paper's crusher scenarios keep that (at their
+    /// scaled stiffness the delayed hand-over ejected elements from the chamber).
+    pub closed_cracks: bool,
 }
 
 /// Default bond damping β of [`BondMaterial::default`], s (Table 1's 1e-5 otherwise).
@@ -83,6 +88,7 @@ impl BondMaterial {
             shear_stiffness_ratio: 1.0,
             d_break: 0.99,
             min_softening_ratio: MIN_SOFTENING_RATIO_DEFAULT,
+            closed_cracks: true,
         }
     }
 
@@ -163,6 +169,7 @@ impl BondMaterial {
             damping_beta_s: self.damping_beta_s,
             d_break: self.d_break,
             min_softening_ratio: self.min_softening_ratio,
+            closed_cracks: self.closed_cracks,
         })
     }
 }
@@ -195,6 +202,13 @@ pub struct SpringLaw {
     pub d_break: f64,
     /// Smallest softening length ratio δ_f/δ_0 (the energy cap), ≥ 1.
     pub min_softening_ratio: f64,
+    /// Broken springs of a closed face push until it is released ([`BondMaterial`]).
+    #[serde(default = "closed_cracks_default")]
+    pub closed_cracks: bool,
+}
+
+fn closed_cracks_default() -> bool {
+    true
 }
 
 impl SpringLaw {
@@ -205,7 +219,7 @@ impl SpringLaw {
     }
 
     /// The record as the WGSL `SpringLaw` struct of `law.wgsl` (12 × f32, 48 bytes, field
-    /// order as here, one padding zero at the end).
+    /// order as here, `closed_cracks` as 1 or 0 last).
     pub fn to_wgsl_f32(&self) -> [f32; 12] {
         self.to_wgsl_f64().map(|x| x as f32)
     }
@@ -225,7 +239,7 @@ impl SpringLaw {
             self.damping_beta_s,
             self.d_break,
             self.min_softening_ratio,
-            0.0,
+            f64::from(u8::from(self.closed_cracks)),
         ]
     }
 }

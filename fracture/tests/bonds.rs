@@ -213,6 +213,91 @@ fn set_level_mode_one_work() {
     assert_eq!(sc.bonds.element_stiffness_n_m(), vec![0.0, 0.0]);
 }
 
+/// A face that breaks while compressed (Table 1, p = 20 MPa across it, then sheared past
+/// its capped Mohr-Coulomb onset): the normal force on b stays the compression's through
+/// the break (1e-9: no jump when the springs break), the pair stays off the contact list
+/// (bonded, for the contact filter) while closed and moved less than ½√A_i, and is released
+/// (once, in the report, then no longer evaluated: zero force) when pulled open.
+#[test]
+fn a_crack_broken_closed_keeps_pushing_until_it_opens() {
+    let mut sc = scene(&two_tets(), law(|m| m.damping_beta_s = 0.0));
+    let l = *sc.bonds.law();
+    let n = DVec3::ONE.normalize();
+    let t = n.any_orthonormal_vector();
+    let area = 3f64.sqrt() / 2.0 * 0.02f64.powi(2);
+    let p = 20e6;
+    let u_n = -p / l.k_n_pa_m;
+    let mut s = soa(&sc.states);
+    let x0 = s.x[1];
+    let mut broke_at = None;
+    for k in 1..=2000 {
+        s.x[1] = x0 + n * u_n + t * (0.5e-6 * k as f64);
+        let (f, _, report) = forces(&mut sc.bonds, &s);
+        // The compression's normal force on b, +p A_F along n, before and after the break.
+        let normal = f[1].dot(n);
+        assert!(
+            (normal - p * area).abs() <= 1e-9 * p * area,
+            "step {k}: {normal}"
+        );
+        assert!(
+            report.released_faces.is_empty(),
+            "step {k}: released while closed"
+        );
+        if !report.broken_faces.is_empty() {
+            broke_at = Some(k);
+        }
+    }
+    assert!(broke_at.is_some(), "the face broke under compression");
+    assert!(sc.bonds.is_face_broken(0) && !sc.bonds.is_face_released(0));
+    assert!(
+        sc.bonds.is_bonded(0, 1),
+        "a closed crack stays off the contact list"
+    );
+    // Pulled open (every spring at u_n > 0): released, once.
+    s.x[1] = x0 + n * 1e-6 + t * 1e-3;
+    let (f, _, report) = forces(&mut sc.bonds, &s);
+    assert_eq!(report.released_faces, vec![0]);
+    assert_eq!(f[1], DVec3::ZERO);
+    assert!(sc.bonds.is_face_released(0) && !sc.bonds.is_bonded(0, 1));
+    s.x[1] = x0 + n * u_n;
+    let (f, _, report) = forces(&mut sc.bonds, &s);
+    assert!(report.released_faces.is_empty());
+    assert_eq!(f[1], DVec3::ZERO, "a released face is no longer evaluated");
+    assert_eq!(sc.bonds.element_stiffness_n_m(), vec![0.0, 0.0]);
+}
+
+/// Without closed cracks (`closed_cracks = false`, the crusher scenarios' choice) the same
+/// compressed face is released in the step it breaks, and its springs push no more.
+#[test]
+fn without_closed_cracks_a_broken_face_goes_to_the_contacts_at_once() {
+    let mut sc = scene(
+        &two_tets(),
+        law(|m| {
+            m.damping_beta_s = 0.0;
+            m.closed_cracks = false;
+        }),
+    );
+    let l = *sc.bonds.law();
+    let n = DVec3::ONE.normalize();
+    let t = n.any_orthonormal_vector();
+    let u_n = -20e6 / l.k_n_pa_m;
+    let mut s = soa(&sc.states);
+    let x0 = s.x[1];
+    let mut broke = false;
+    for k in 1..=2000 {
+        s.x[1] = x0 + n * u_n + t * (0.5e-6 * k as f64);
+        let (f, _, report) = forces(&mut sc.bonds, &s);
+        if !report.broken_faces.is_empty() {
+            assert_eq!(report.released_faces, vec![0], "step {k}");
+            assert_eq!(f[1], DVec3::ZERO, "step {k}: no push at the break");
+            broke = true;
+            break;
+        }
+        assert!(report.released_faces.is_empty());
+    }
+    assert!(broke && !sc.bonds.is_bonded(0, 1));
+}
+
 /// Table 1 in pure shear at the set level (C = 30 MPa lies above the energy cap of
 /// 21.2 MPa): the energy cap sets all three onsets, counted in the step reports and the
 /// totals by cause; the springs then soften and break by damage, and the face bond breaks.

@@ -156,7 +156,8 @@ fn mixed_mode_follows_benzeggagh_kenane() {
 /// (δ_0 = 115 µm, storing 1.73 kJ/m², twice G_IIc: the old snap-back). The energy cap
 /// starts softening first, at T_0 = √(2 G_IIc K_s / ρ) = 21.2 MPa for ρ = 1 and 15.0 MPa
 /// for ρ = 2 (to one increment); δ_f ≥ ρ δ_0; the work to separation is G_IIc to 1 %; the
-/// onset is labelled `EnergyCap`; zero traction afterwards.
+/// onset is labelled `EnergyCap`; no tension and no shear afterwards, and closed, the
+/// intact spring's compression.
 #[test]
 fn table_one_pure_shear_is_capped_and_releases_g_iic() {
     for rho in [1.0, 2.0] {
@@ -183,6 +184,11 @@ fn table_one_pure_shear_is_capped_and_releases_g_iic() {
             (r.t_n_pa, r.t_s_pa, r.event),
             (0.0, DVec3::ZERO, SpringEvent::None)
         );
+        // Closed, the broken spring pushes as the intact one (no tension, no shear).
+        let u_n = -20e-6;
+        let r = node_spring_response(&law, &mut s, u_n, DVec3::X * 1e-4, 0.0, DVec3::ZERO);
+        assert_eq!((r.t_n_pa, r.t_s_pa), (law.k_n_pa_m * u_n, DVec3::ZERO));
+        assert_eq!(r.energy_j_m2, 0.5 * law.k_n_pa_m * u_n * u_n);
     }
 }
 
@@ -251,10 +257,9 @@ fn compression_raises_the_capped_shear_onset_by_its_friction_reserve() {
                 onsets += u32::from(r.onset != OnsetMode::None);
                 work += 0.5 * (prev + r.t_s_pa.x) * du;
                 prev = r.t_s_pa.x;
-                // The normal part stays the compression K_n u_n until the break.
-                if state.phase != SpringPhase::Broken {
-                    assert!((r.t_n_pa + p).abs() <= 1e-9 * p.max(1.0));
-                }
+                // The normal part stays the compression K_n u_n, through the break (a
+                // closed broken spring pushes as the intact one: no force jump).
+                assert!((r.t_n_pa + p).abs() <= 1e-9 * p.max(1.0));
             }
             assert_eq!(onsets, 1, "ρ {rho}, p {p}");
             assert_eq!(state.onset, OnsetMode::EnergyCap, "ρ {rho}, p {p}");
@@ -382,7 +387,7 @@ fn phase_rank(p: SpringPhase) -> u8 {
 
 proptest! {
     /// Any load/unload sequence: damage and phase never go back, a broken spring carries
-    /// nothing, an opening normal part never pulls the wrong way (no negative softening),
+    /// no tension and no shear (closed, K_n u_n), an opening normal part never pulls the wrong way (no negative softening),
     /// and shear traction is parallel to u_s and no larger than K_s|u_s|.
     #[test]
     fn damage_never_decreases(
@@ -407,7 +412,8 @@ proptest! {
             prop_assert!(phase_rank(s.phase) >= phase_rank(last.phase));
             prop_assert!((0.0..=1.0).contains(&s.damage));
             if s.phase == SpringPhase::Broken {
-                prop_assert_eq!((r.t_n_pa, r.t_s_pa), (0.0, DVec3::ZERO));
+                // No tension, no shear; closed, the intact spring's compression.
+                prop_assert_eq!((r.t_n_pa, r.t_s_pa), (law.k_n_pa_m * un.min(0.0), DVec3::ZERO));
             } else {
                 if un >= 0.0 { prop_assert!(r.t_n_pa >= 0.0); }
                 prop_assert!(r.t_s_pa.length() <= law.k_s_pa_m * us.length() * (1.0 + 1e-12));

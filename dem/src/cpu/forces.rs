@@ -411,6 +411,10 @@ pub(super) fn compute_forces(
             st.rebuild_pending = true;
             st.broken_faces.extend_from_slice(&report.broken_faces);
         }
+        // A released face's pair joins the contact list at the next rebuild.
+        if !report.released_faces.is_empty() {
+            st.rebuild_pending = true;
+        }
     }
     Ok(())
 }

@@ -220,6 +220,7 @@ pub(super) fn bonds(bonds: &BondSet, n_bodies: usize) -> [Vec<u8>; 4] {
         } else {
             0
         });
+        ow.u32(u32::from(bonds.is_face_released(f)));
         ow.pad_to(start + FACE_OUT_BYTES);
     }
     let mut sw = Bytes(Vec::with_capacity(faces.len() * 3 * SPRING_BYTES));
@@ -479,6 +480,8 @@ pub(super) struct FaceRecord {
     pub(super) energy_j: f64,
     pub(super) counts: [u32; 4],
     pub(super) broke_in_step: Option<u32>,
+    /// Released to the contact law (`FaceOut.broke.y`), before or during the advance.
+    pub(super) released: bool,
 }
 
 /// The `FaceOut` array read back.
@@ -492,6 +495,7 @@ pub(super) fn read_face_out(bytes: &[u8], n_faces: usize) -> Vec<FaceRecord> {
                 energy_j: r.f64(at + 24),
                 counts: std::array::from_fn(|k| r.u32(at + 128 + 4 * k)),
                 broke_in_step: (broke != 0 && broke != BROKE_BEFORE).then(|| broke - 1),
+                released: r.u32(at + 148) != 0,
             }
         })
         .collect()

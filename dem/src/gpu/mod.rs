@@ -1185,8 +1185,12 @@ impl GpuBackend {
             let records = layout::read_face_out(&down[3], n_faces);
             let mut totals = res.totals_at_upload;
             let mut broke: Vec<(u32, u32)> = Vec::new();
+            let mut released: Vec<u32> = Vec::new();
             let mut energy = 0.0;
             for (f, rec) in records.iter().enumerate() {
+                if rec.released && !bonds.is_face_released(f) {
+                    released.push(f as u32);
+                }
                 energy += rec.energy_j;
                 let [t, s, c, d] = rec.counts.map(u64::from);
                 totals.tension_onsets += t;
@@ -1209,7 +1213,7 @@ impl GpuBackend {
                     .write_buffer(res.face_out(), at, &layout::BROKE_BEFORE.to_le_bytes());
             }
             let mut next = bonds.clone();
-            next.apply_evaluated_state(springs, &broken, totals)?;
+            next.apply_evaluated_state(springs, &broken, &released, totals)?;
             bond_update = Some((next, broken, energy));
         }
         layout::read_bodies(world, &down[1]);

@@ -52,7 +52,7 @@ struct FaceOut {
     fb: vec4<f64>,          // force on b (N)
     tb: vec4<f64>,          // torque on b (N m)
     counts: vec4<u32>,      // onsets by tension, shear, energy cap; damage breaks
-    broke: vec4<u32>,       // x: 0 intact, k + 1 broke in device step k, BROKE_BEFORE
+    broke: vec4<u32>,       // x: 0 intact, k + 1 broke in device step k, BROKE_BEFORE; y: released
 }
 
 const BROKE_BEFORE: u32 = 0xffffffffu;
@@ -335,14 +335,16 @@ fn bond_faces(@builtin(global_invocation_id) gid: vec3<u32>) {
     out.ta = vec4<f64>(0.0);
     out.fb = vec4<f64>(0.0);
     out.tb = vec4<f64>(0.0);
-    if (face.ab.z != 0u) {
+    // Retired faces, and faces released to the contact law (broke.y), are not evaluated.
+    if (face.ab.z != 0u || out.broke.y != 0u) {
         face_out[f] = out;
         return;
     }
     let a = bodies[face.ab.x];
     let b = bodies[face.ab.y];
     let na = qrot(a.q, face.na.xyz);
-    let sum = na + qrot(b.q, face.nb.xyz);
+    let nb = qrot(b.q, face.nb.xyz);
+    let sum = na + nb;
     // glam's try_normalize: antiparallel normals leave no mean, keep a's.
     let rcp = 1.0 / sqrt(dot(sum, sum));
     var n = na;
@@ -352,6 +354,9 @@ fn bond_faces(@builtin(global_invocation_id) gid: vec3<u32>) {
     let area = face.na.w;
     var energy = f64(0.0);
     var all_broken = true;
+    var open = true;
+    // bonds.rs RELEASE_TILT_COS (30°) and half a node patch.
+    var moved = dot(na, nb) < 0.8660254037844386;
     for (var k = 0u; k < 3u; k += 1u) {
         let ra = qrot(a.q, face.pa[k].xyz);
         let rb = qrot(b.q, face.pb[k].xyz);
@@ -360,7 +365,10 @@ fn bond_faces(@builtin(global_invocation_id) gid: vec3<u32>) {
         let u_n = dot(u, n);
         let v_n = dot(vrel, n);
         var st = springs[3u * f + k];
-        let resp = node_spring_response(params.law, &st, u_n, u - n * u_n, v_n, vrel - n * v_n);
+        let u_s = u - n * u_n;
+        open = open && u_n >= -1e-12; // bonds.rs OPEN_TOLERANCE_M
+        moved = moved || dot(u, u) > 0.25 * area;
+        let resp = node_spring_response(params.law, &st, u_n, u_s, v_n, vrel - n * v_n);
         springs[3u * f + k] = st;
         if (st.phase != PHASE_BROKEN) {
             all_broken = false;
@@ -374,7 +382,6 @@ fn bond_faces(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
         if (resp.event == EVENT_BROKEN) {
             out.counts.w += 1u;
-            continue;
         }
         let force = (n * resp.t_n + resp.t_s) * area;
         out.fa = vec4<f64>(out.fa.xyz + force, out.fa.w);
@@ -386,6 +393,11 @@ fn bond_faces(@builtin(global_invocation_id) gid: vec3<u32>) {
     out.fa.w = energy;
     if (out.broke.x == 0u && all_broken) {
         out.broke.x = atomicLoad(&control[C_STEP]) + 1u;
+        atomicStore(&control[C_PENDING], 1u);
+    }
+    // Released to the contact law (BondSet's *Release*): broken, and open or moved.
+    if (out.broke.x != 0u && (open || moved || params.law.closed_cracks == 0.0)) {
+        out.broke.y = 1u;
         atomicStore(&control[C_PENDING], 1u);
     }
     face_out[f] = out;
@@ -490,7 +502,7 @@ fn grid_insert(@builtin(global_invocation_id) gid: vec3<u32>) {
     atomicStore(&grid[params.grid_mask + 1u + i], old);
 }
 
-// Whether elements i and j share a face bond that is not broken (`BondSet::is_bonded`).
+// Whether elements i and j share a face bond not released (`BondSet::is_bonded`).
 fn bonded(i: u32, j: u32) -> bool {
     let n = params.n_bodies;
     for (var k = incidence[i]; k < incidence[i + 1u]; k += 1u) {
@@ -500,7 +512,7 @@ fn bonded(i: u32, j: u32) -> bool {
         if ((code & 1u) == 0u) {
             other = faces[f].ab.y;
         }
-        if (other == j && face_out[f].broke.x == 0u) {
+        if (other == j && face_out[f].broke.y == 0u) {
             return true;
         }
     }
