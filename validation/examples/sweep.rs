@@ -11,8 +11,9 @@
 //! reached onset by the energy cap alone (no tension onsets) while the weaker ones had
 //! tension onsets (σ̄ alone only: similar scaling moves the cap with σ̄); the exit status
 //! is 1 when either fails. `-- 4 2 1.0 2 4 8 12 20 30` is the check on the coarse disc:
-//! 3.63, 4.20, 5.70, 5.95, 5.95 and 5.95 MPa with the cohesive energy cap, two speeds and
-//! β = 3e-6 s (3.66, 4.32, 5.99, 6.17 ×3 at Table 1's β with the failure pass at ¼; before the wall-history fix 4.30, 4.96, 5.08, 7.27, 7.27, 7.27; between that fix and
+//! 4.11, 4.92, 6.46, 6.53, 6.53 and 6.53 MPa with closed cracks (the disc turned to bear on
+//! a facet), the cohesive energy cap, two speeds and β = 3e-6 s (before closed cracks and
+//! the turn 3.63, 4.20, 5.70, 5.95 ×3; 3.66, 4.32, 5.99, 6.17 ×3 at Table 1's β with the failure pass at ¼; before the wall-history fix 4.30, 4.96, 5.08, 7.27, 7.27, 7.27; between that fix and
 //! the cohesive cap it failed, 4.32 MPa at σ̄ = 4 MPa, 4.20 at 8).
 
 use krossa_validation::{BrazilianConfig, CalibrationScaling, run_brazilian};

@@ -57,6 +57,18 @@
 //! strengths), so a dip of more than 10 % before the failure would freeze the peak too
 //! early.
 //!
+//! **Partial cracks.** A crack may open and arrest: the reading dips, then the disc carries
+//! more. One such curve was measured before the closed-crack fix (`krossa_fracture`'s
+//! *Closed cracks*), on the default disc under similar scaling to σ̄ = 4.53 MPa: the
+//! reading fell from 6.40 kN at 2.0 mm of approach to 5.8 kN and rose again, smoothly, to
+//! 8.0 kN at 2.8 mm, where the disc failed; the frozen peak gave 3.26 MPa (with the fix,
+//! σ̄ = 4.54 MPa gives 4.06 MPa, split, with no partial crack). So a failure is undone
+//! when the disc, still whole (not split), carries more than the frozen peak again with
+//! kinetic/elastic energy below [`RELOAD_KINETIC_FRACTION`] (0.05; the peaks measured lie at 5e-4 to 3.4e-3, the
+//! spikes on crushed platen zones at 0.5): the peak goes on from there, and in a
+//! two-speed run the search for the failure starts again at the first speed (a further
+//! restart; at most four). `partial_cracks` lists each undone failure.
+//!
 //! **Two speeds** (`failure_speed_fraction`, default ⅛; `slow_from_fraction`, default
 //! 0.85). The strength depends on the platen speed. At Table 1's β = 1e-5 s and one speed
 //! throughout the default disc gave 11790, 11290 and 10821 N at 1, ½ and ¼ m/s (the
@@ -68,7 +80,8 @@
 //! `slow_from_fraction` of that pass's peak (snapshots every 25 samples), slows the
 //! platens there to `failure_speed_fraction × platen_speed_m_s` (linearly over
 //! `platen_ramp_s`, no jolt), and fails the disc again at that speed; once that failure
-//! is read the platens go back to the first speed to the split. The curve is the second
+//! is read the platens go back to the first speed to the split (after a partial crack,
+//! below, the cycle repeats from there: `restarts` counts them). The curve is the second
 //! pass's from the restart on; `first_pass_peak_force_n`, `slowed_from_approach_m` and
 //! `discarded_steps` say what was redone. `failure_speed_fraction = 1` is one pass at one
 //! speed. With the default bond damping (β = 3e-6 s, [`krossa_fracture::DEFAULT_DAMPING_BETA_S`])
@@ -89,12 +102,23 @@
 //!
 //! **Time step.** `time_step_fraction` (0.8) × the world's stable estimate (contact and
 //! bond stiffness, and the damped limit of the bond springs' viscous damping), unless
-//! `time_step_s` is given. The damped limit governs this disc: β overdamps its elements'
-//! highest modes (ξ = β ω / 2 ≈ 9 at Table 1's 1e-5 s, ≈ 2.7 at the default 3e-6 s),
-//! where an explicit step is stable only below (2/ω)(√(1 + ξ²) − ξ), not the 0.17/ω of
-//! the undamped rule: 4.07e-8 s at 1e-5 s, 6.87e-8 s at 3e-6 s. Before the estimate held
-//! it, the step at 1e-5 s (6.87e-8 s) was past that limit: 801 springs reached onset by
-//! 0.4 mm of platen approach, a tenth of the way to the peak.
+//! `time_step_s` is given. At Table 1's β = 1e-5 s the damped limit governs this disc: β
+//! overdamps its elements' highest modes (ξ = β ω / 2 ≈ 9), where an explicit step is
+//! stable only below (2/ω)(√(1 + ξ²) − ξ), not the 0.17/ω of the undamped rule: the
+//! step is 4.07e-8 s. Before the estimate held it, the step at 1e-5 s (6.87e-8 s) was
+//! past that limit: 801 springs reached onset by 0.4 mm of platen approach, a tenth of
+//! the way to the peak. At the default 3e-6 s (ξ ≈ 2.7) the 0.17/ω rule governs: stable
+//! 8.59e-8 s, step 6.87e-8 s.
+//!
+//! **Energy guard.** The platens are the only source of energy, so the elements' kinetic
+//! energy plus the bonds' elastic energy can never exceed the platens' work ∫F d(approach)
+//! (the load-cell integral, from the origin). A run where it exceeds [`ENERGY_GUARD`] ×
+//! that work (1.25: the sampled work is a trapezoid over the samples) stops with
+//! [`ValidationError::EnergyCreated`], naming the approach and the time step, instead of
+//! reporting a strength. It caught the closed-crack hand-over (`krossa_fracture`'s
+//! *Closed cracks*: on the default disc scaled to σ̄ = 4.53 MPa, 4.6 J of kinetic energy
+//! at 2.05 mm where the platens had done 6.5 J, the same at 0.6 × the step) and would
+//! catch an unstable step.
 //!
 //! **Local damping** (`local_damping`, α; default 0, off): Cundall's non-viscous damping
 //! of the bodies ([`krossa_dem::DemConfig::local_damping`]), the usual tool of
@@ -622,8 +646,13 @@ pub struct BrazilianResult {
     pub slowed_from_approach_m: Option<f64>,
     /// Load reading there, N.
     pub slowed_from_force_n: Option<f64>,
-    /// The first pass's peak reading, N (`None`: one pass).
+    /// The first pass's peak reading, N (`None`: one pass); with several restarts, the
+    /// peak of the pass before the last.
     pub first_pass_peak_force_n: Option<f64>,
+    /// Restarts of the failure pass (0: one pass; more than one after a partial crack).
+    pub restarts: usize,
+    /// Failures read and then carried past (module docs: *Peak = failure*), first first.
+    pub partial_cracks: Vec<PartialCrack>,
     /// Wall-clock time of the stepping, s (not a result: for the speed figure).
     pub wall_time_s: f64,
     /// Every element at the end, projected on the disc plane (for the crack picture).
@@ -792,6 +821,68 @@ fn is_split(fractions: &[f64], split_fraction: f64) -> bool {
     fractions.len() >= 2 && fractions[1] >= split_fraction
 }
 
+/// Where the two-speed run is (module docs: *Two speeds*).
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Mode {
+    /// At the first speed, keeping snapshots, until a failure (then a restart, slower).
+    Fast,
+    /// At the failure speed, until a failure.
+    Slow,
+    /// After the failure, at the first speed, to the split.
+    After,
+}
+
+/// Kinetic plus bond elastic energy above this multiple of the platens' work stops a run
+/// (module docs: *Energy guard*).
+pub const ENERGY_GUARD: f64 = 1.25;
+
+/// Most restarts of a run: each follows a failure read at the first speed.
+const MAX_RESTARTS: usize = 4;
+/// Most partial cracks a run passes (each unfreezes the peak once).
+const MAX_PARTIAL_CRACKS: usize = 8;
+/// Kinetic over bond elastic energy below which a reload past the frozen peak is
+/// quasi-static (module docs: *Peak = failure*).
+pub const RELOAD_KINETIC_FRACTION: f64 = 0.05;
+
+/// Whether a failure read earlier was a partial crack (module docs: *Partial cracks*):
+/// the reading is above the frozen peak again, quasi-statically (kinetic/elastic below
+/// [`RELOAD_KINETIC_FRACTION`]), and the disc is still whole (`whole`, asked last: it
+/// counts the fragments).
+fn carried_again(
+    reading: f64,
+    frozen_peak: f64,
+    kinetic_to_elastic: f64,
+    whole: impl FnOnce() -> Result<bool>,
+) -> Result<bool> {
+    if reading <= frozen_peak
+        || kinetic_to_elastic.is_nan()
+        || kinetic_to_elastic >= RELOAD_KINETIC_FRACTION
+    {
+        return Ok(false);
+    }
+    whole()
+}
+
+/// Kinetic energy over bond elastic energy.
+fn kinetic_to_elastic(world: &World) -> f64 {
+    world.kinetic_energy() / world.state().bond_energy_j.max(f64::MIN_POSITIVE)
+}
+
+/// A failure read that was not the disc's (module docs: *Peak = failure*).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PartialCrack {
+    /// The peak reading before it, N.
+    pub peak_force_n: f64,
+    /// Platen approach there, m.
+    pub peak_approach_m: f64,
+    /// Approach at which the reading fell below `failure_drop_fraction` of that peak, m.
+    pub failed_at_approach_m: f64,
+    /// The reading there, N.
+    pub failed_at_force_n: f64,
+    /// Approach at which the disc, still whole, carried more than that peak again, m.
+    pub carried_again_at_approach_m: f64,
+}
+
 /// The run's state between samples: what the failure pass restarts from (module docs:
 /// *Two speeds*).
 #[derive(Clone)]
@@ -879,6 +970,9 @@ pub fn run_brazilian(
         Vec::new()
     };
     let mut slowed: Option<(f64, f64, f64)> = None;
+    let mut mode = Mode::Fast;
+    let mut restarts = 0usize;
+    let mut partial_cracks: Vec<PartialCrack> = Vec::new();
     let mut discarded_steps = 0u64;
     let mut split = false;
     loop {
@@ -892,33 +986,72 @@ pub fn run_brazilian(
         let approach = platen_approach_m(&pass.world, cfg);
         let reading = pass.cell.push(approach, force);
         on_sample(&pass.world, pass.cell.curve.len() - 1);
+        // Energy: the platens are the only source (module docs: *Energy guard*).
+        let (x0, f0) = pass.cell.curve[0];
+        let work_j = 0.5 * x0 * f0 + pass.cell.integral.last().copied().unwrap_or(0.0);
+        let kinetic_j = pass.world.kinetic_energy();
+        if kinetic_j + pass.world.state().bond_energy_j > ENERGY_GUARD * work_j {
+            return Err(ValidationError::EnergyCreated {
+                kinetic_j,
+                work_j,
+                approach_mm: approach * 1e3,
+                time_step_s: dt,
+            });
+        }
         let broken = pass
             .world
             .bonds()
             .is_some_and(|b| b.totals().broken_faces > 0);
+        if pass.failed && partial_cracks.len() < MAX_PARTIAL_CRACKS {
+            // A failure the disc carries more than, quasi-statically and still whole, was
+            // a partial crack (module docs: *Peak = failure*): the peak goes on.
+            let ratio = kinetic_to_elastic(&pass.world);
+            let whole = || -> Result<bool> {
+                Ok(!is_split(
+                    &fragment_ranks(&pass.world, &masses)?.0,
+                    cfg.split_fraction,
+                ))
+            };
+            if carried_again(reading, pass.peak, ratio, whole)? {
+                let at = pass.census_after_peak.take();
+                partial_cracks.push(PartialCrack {
+                    peak_force_n: pass.peak,
+                    peak_approach_m: pass.peak_disp,
+                    failed_at_approach_m: at.as_ref().map_or(approach, |c| c.approach_m),
+                    failed_at_force_n: at.as_ref().map_or(reading, |c| c.force_n),
+                    carried_again_at_approach_m: approach,
+                });
+                pass.failed = false;
+                if two_speeds && mode == Mode::After {
+                    // Search for the failure again from here, at the first speed.
+                    mode = Mode::Fast;
+                    snapshots = vec![pass.clone()];
+                }
+            }
+        }
         if !pass.failed {
             pass.peak_sample = pass.peak_sample.max(force);
             if reading > pass.peak {
                 pass.peak = reading;
                 pass.peak_disp = approach;
-                let elastic = pass.world.state().bond_energy_j;
-                pass.ratio = pass.world.kinetic_energy() / elastic.max(f64::MIN_POSITIVE);
+                pass.ratio = kinetic_to_elastic(&pass.world);
                 pass.census_at_peak = census(&pass.world, radius, approach, reading);
             } else if broken && reading < cfg.failure_drop_fraction * pass.peak {
                 // The disc has failed: later force spikes (fragments rattling against
                 // the platens) are not its strength.
                 pass.failed = true;
                 pass.census_after_peak = Some(census(&pass.world, radius, approach, reading));
-                if slowed.is_some() {
+                if mode == Mode::Slow {
                     // The peak is frozen: the rest (to the split) goes at the first speed.
                     set_platen_speed(&mut pass.world, cfg, cfg.platen_speed_m_s)?;
+                    mode = Mode::After;
                 }
             }
         }
         pass.max_force = pass.max_force.max(force);
-        if two_speeds && slowed.is_none() {
+        if two_speeds && mode == Mode::Fast {
             let below = cfg.slow_from_fraction * pass.peak;
-            if pass.failed {
+            if pass.failed && restarts < MAX_RESTARTS {
                 // Rewind to the last state below the threshold and fail again, slower.
                 let from = snapshots
                     .iter()
@@ -939,10 +1072,18 @@ pub fn run_brazilian(
                     resumed.reading(),
                     first_peak,
                 ));
+                // Partial cracks after the restart point are run again.
+                let restart_at = platen_approach_m(&resumed.world, cfg);
+                partial_cracks.retain(|c| c.carried_again_at_approach_m <= restart_at);
+                restarts += 1;
+                mode = Mode::Slow;
                 pass = resumed;
                 continue;
             }
-            if pass.cell.curve.len().is_multiple_of(SNAPSHOT_EVERY_SAMPLES) {
+            if pass.failed {
+                // No restart left: this failure stands at the first speed.
+                mode = Mode::After;
+            } else if pass.cell.curve.len().is_multiple_of(SNAPSHOT_EVERY_SAMPLES) {
                 // Keep the latest snapshot at or below the threshold and all above it.
                 if let Some(k) = snapshots.iter().rposition(|p| p.reading() <= below) {
                     snapshots.drain(..k);
@@ -1039,6 +1180,8 @@ pub fn run_brazilian(
         slowed_from_approach_m: slowed.map(|x| x.0),
         slowed_from_force_n: slowed.map(|x| x.1),
         first_pass_peak_force_n: slowed.map(|x| x.2),
+        restarts,
+        partial_cracks,
         wall_time_s,
         curve,
         load_reading_n,
@@ -1103,6 +1246,20 @@ mod tests {
             highest = highest.max(spike.push(i as f64 * 1e-6, f));
         }
         assert!((highest - 1.02e4).abs() < 1e-6, "{highest}");
+    }
+
+    /// A partial crack is undone only when all three hold: the reading above the frozen
+    /// peak, kinetic/elastic below 0.05 (a spike on a crushed zone measured 0.5), and the
+    /// disc still whole; the fragment count is not asked for when the first two fail.
+    #[test]
+    fn a_failure_is_undone_only_by_a_quasi_static_reload_of_a_whole_disc() {
+        let never = || -> Result<bool> { panic!("the split was asked for needlessly") };
+        assert!(!carried_again(9.9e3, 1e4, 1e-3, never).unwrap());
+        assert!(!carried_again(1e4, 1e4, 1e-3, never).unwrap());
+        assert!(!carried_again(1.01e4, 1e4, 0.5, never).unwrap());
+        assert!(!carried_again(1.01e4, 1e4, f64::NAN, never).unwrap());
+        assert!(carried_again(1.01e4, 1e4, 1e-3, || Ok(true)).unwrap());
+        assert!(!carried_again(1.01e4, 1e4, 1e-3, || Ok(false)).unwrap());
     }
 
     /// The ramped platen: v t²/(2 t_r) during the ramp, v (t − t_r/2) after, continuous.

@@ -13,6 +13,17 @@
 //! from its lower-index bottom node to its higher-index top node), which makes the split
 //! conforming across prisms. The disc axis is z, the loading direction y.
 //!
+//! **Orientation: the platens bear on a facet.** The rim is a 6 n_r-gon with a node at
+//! angle 0. For odd n_r the loaded diameter (±y) meets the rim at the middle of a facet;
+//! for even n_r it would meet a node, and a platen on one column of nodes loads the disc
+//! differently from one on a facet of width 2πR/(6 n_r): the mesh study alternated with
+//! the parity (measured, default material, 576, 900, 1944 and 2646 elements: 8970 N on a
+//! node, 12491 N on a facet, 10211 N on a node, 10405 N on a facet). So even-n_r meshes
+//! are turned about z by half a rim facet, π/(6 n_r), and every disc bears on a facet.
+//! The parity still shows in the interior's structure (turned, with closed cracks:
+//! 11267, 12540, 10196 and 10402 N; the 3-layer discs of 3 to 7 rings give 12013, 11149,
+//! 11810, 10196 and 10402 N, odd and even ring counts each falling on their own).
+//!
 //! **Invariant:** every tetrahedron is positively oriented, and the mesh is conforming
 //! (every interior face shared by exactly two elements).
 
@@ -20,7 +31,8 @@ use krossa_geometry::{Point, TetMesh, signed_tet_volume};
 
 /// Structured mesh of a disc of radius `radius_m` and thickness `thickness_m`, centred at
 /// the origin with its axis along z: `rings` radial divisions, `layers` through the
-/// thickness; `6 rings² · layers · 3` elements.
+/// thickness; `6 rings² · layers · 3` elements; both ends of the y diameter at the middle
+/// of a rim facet (module docs).
 pub fn disc_mesh(radius_m: f64, thickness_m: f64, rings: usize, layers: usize) -> TetMesh {
     // 2-D nodes: centre, then ring by ring, counter-clockwise from angle 0.
     let mut flat: Vec<[f64; 2]> = vec![[0.0, 0.0]];
@@ -61,6 +73,13 @@ pub fn disc_mesh(radius_m: f64, thickness_m: f64, rings: usize, layers: usize) -
                 triangles.push([ring(k - 1, i), ring(k, j), ring(k - 1, i + 1)]);
                 i += 1;
             }
+        }
+    }
+    // Even rings: turn by half a rim facet so that ±y meets a facet's middle.
+    if rings.is_multiple_of(2) {
+        let (sin, cos) = (std::f64::consts::PI / (6 * rings) as f64).sin_cos();
+        for p in &mut flat {
+            *p = [cos * p[0] - sin * p[1], sin * p[0] + cos * p[1]];
         }
     }
     let n2 = flat.len();
@@ -115,6 +134,39 @@ mod tests {
                 .map(|t| tet_incentre(&m.tet_points(t)).1)
                 .fold(f64::INFINITY, f64::min);
             assert!(r_min > 0.0);
+        }
+    }
+
+    /// For every ring count, the rim nodes nearest ±y are the two ends of one facet,
+    /// symmetric about the y axis (1e-12 of R): the platens bear on a facet's middle.
+    #[test]
+    fn the_loaded_diameter_meets_a_rim_facet_in_its_middle() {
+        let r = 0.025;
+        for rings in 1..=8 {
+            let m = disc_mesh(r, 0.01, rings, 1);
+            for sign in [1.0, -1.0] {
+                let mut rim: Vec<[f64; 2]> = m
+                    .nodes
+                    .iter()
+                    .filter(|p| p[2] < 0.0 && (p[0].hypot(p[1]) - r).abs() < 1e-12)
+                    .map(|p| [p[0], p[1]])
+                    .collect();
+                assert_eq!(rim.len(), 6 * rings);
+                rim.sort_by(|a, b| {
+                    let d = |p: &[f64; 2]| p[0].hypot(p[1] - sign * r);
+                    d(a).total_cmp(&d(b))
+                });
+                let (a, b) = (rim[0], rim[1]);
+                assert!(
+                    (a[0] + b[0]).abs() < 1e-12 * r,
+                    "rings {rings}: {a:?} {b:?}"
+                );
+                assert!(
+                    (a[1] - b[1]).abs() < 1e-12 * r,
+                    "rings {rings}: {a:?} {b:?}"
+                );
+                assert!(a[0].abs() > 1e-3 * r, "rings {rings}: a node on the axis");
+            }
         }
     }
 }

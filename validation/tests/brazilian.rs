@@ -4,13 +4,9 @@ use krossa_validation::{
     BrazilianConfig, CalibrationScaling, ValidationError, calibrate_normal_strength, run_brazilian,
 };
 
-/// A 72-element disc (rings 2, layers 1) with a weak bond (σ̄ = 1 MPa, C = 5 MPa) so the
-/// peak comes early, platens at 1 m/s: the force rises from near zero (no impact), peaks
-/// and falls below 30% of the peak with the disc split (the run stops there, before
-/// `max_approach_m`); bonds have broken and the disc is in at least two pieces; σ_t = 2F/(πDt) exactly as reported; the run is
-/// quasi-static at the peak (kinetic / elastic energy < 0.1).
-#[test]
-fn small_disc_splits_past_its_peak() {
+/// The 72-element disc (rings 2, layers 1) with a weak bond (σ̄ = 1 MPa, C = 5 MPa),
+/// platens at 1 m/s, at most 5 mm of approach.
+fn tiny_weak_disc() -> BrazilianConfig {
     let mut cfg = BrazilianConfig {
         rings: 2,
         layers: 1,
@@ -20,6 +16,17 @@ fn small_disc_splits_past_its_peak() {
     };
     cfg.bond.normal_strength_pa = 1.0e6;
     cfg.bond.cohesion_pa = 5.0e6;
+    cfg
+}
+
+/// A 72-element disc (rings 2, layers 1) with a weak bond (σ̄ = 1 MPa, C = 5 MPa) so the
+/// peak comes early, platens at 1 m/s: the force rises from near zero (no impact), peaks
+/// and falls below 30% of the peak with the disc split (the run stops there, before
+/// `max_approach_m`); bonds have broken and the disc is in at least two pieces; σ_t = 2F/(πDt) exactly as reported; the run is
+/// quasi-static at the peak (kinetic / elastic energy < 0.1).
+#[test]
+fn small_disc_splits_past_its_peak() {
+    let cfg = tiny_weak_disc();
     let r = run_brazilian(&cfg, |_, _| {}).unwrap();
     assert_eq!(r.elements, 72);
     let (last_d, last_f) = *r.curve.last().unwrap();
@@ -164,10 +171,42 @@ fn bad_input_names_the_key() {
     assert!(toml::from_str::<BrazilianConfig>("diameter = 0.04").is_err());
 }
 
-/// The calibration reaches a target above the σ̄-alone plateau (7.27 MPa on this disc):
+/// The energy guard: at 12 × the stable step (past 2/ω of the mode that sets it; allowed
+/// because the step is given) the tiny weak disc of `small_disc_splits_past_its_peak`
+/// gains energy the platens never supplied, and the run stops with `EnergyCreated` (naming the
+/// step) instead of reporting a strength.
+#[test]
+fn an_unstable_step_is_caught_by_the_energy_guard() {
+    let mut cfg = BrazilianConfig {
+        sample_every_steps: 1,
+        ..tiny_weak_disc()
+    };
+    let stable = krossa_validation::brazilian_stable_time_step_s(&cfg).unwrap();
+    // Measured: the estimate is conservative here (6 × runs and splits, 4437 N against
+    // 4438 N at the default step); 12 × is caught at 1 µm of approach.
+    cfg.time_step_s = Some(12.0 * stable);
+    match run_brazilian(&cfg, |_, _| {}) {
+        Err(ValidationError::EnergyCreated {
+            kinetic_j,
+            work_j,
+            time_step_s,
+            ..
+        }) => {
+            assert!(kinetic_j > 0.0 && work_j >= 0.0);
+            assert_eq!(time_step_s, 12.0 * stable);
+        }
+        Err(e) => panic!("expected EnergyCreated, got {e}"),
+        Ok(r) => panic!("expected EnergyCreated, got a peak of {} N", r.peak_force_n),
+    }
+    // At the default step the same disc runs to its split.
+    cfg.time_step_s = None;
+    assert!(run_brazilian(&cfg, |_, _| {}).unwrap().split);
+}
+
+/// The calibration reaches a target above the σ̄-alone plateau (6.53 MPa on this disc):
 /// on the coarse 576-element disc, `Similar` scaling (C × s, G_Ic and G_IIc × s², the
 /// platen speed and load window × s) brings
-/// σ_t to 10 MPa within 2 % in at most 4 runs, from Table 1's σ̄ = 6 MPa (σ_t 5.06 MPa
+/// σ_t to 10 MPa within 2 % in at most 4 runs, from Table 1's σ̄ = 6 MPa (σ_t 5.74 MPa
 /// there). Measured (dev profile, 2026-12-16): passes in 55 s on the loaded machine.
 #[test]
 fn similar_scaling_calibrates_past_the_plateau() {
@@ -202,8 +241,9 @@ fn similar_scaling_calibrates_past_the_plateau() {
 /// 576-element disc, at the default two speeds: within 1e-9 relative (the runs are
 /// deterministic, so any fall is a real one). At σ̄ ≥ 12 MPa, above √(2 G_Ic K) =
 /// 10.2 MPa, every onset is the energy cap's (no tension onsets), so σ_t saturates; below,
-/// tension onsets are present; every disc splits. Measured (release, 2026-12-16): 3.63,
-/// 4.20, 5.70, 5.95, 5.95 and 5.95 MPa (the sweep example prints the same table).
+/// tension onsets are present; every disc splits. Measured (release, 2026-12-16, with
+/// closed cracks and the disc turned to bear on a facet): 4.11, 4.92, 6.46, 6.53, 6.53
+/// and 6.53 MPa (the sweep example prints the same table).
 #[test]
 fn strength_is_monotone_in_the_bond_strength() {
     let mut last = 0.0;

@@ -34,7 +34,7 @@ pub enum ScalingArg {
     /// (the same test, scaled): the material's brittleness is kept, so any target is
     /// reachable (σ_t nearly proportional to σ̄).
     Similar,
-    /// σ̄ alone: σ_t saturates where the energy cap governs (7.27 MPa on the coarse disc).
+    /// σ̄ alone: σ_t saturates where the energy cap governs (6.53 MPa on the coarse disc).
     NormalStrength,
 }
 
@@ -206,6 +206,8 @@ fn summary_json(cfg: &BrazilianConfig, r: &BrazilianResult) -> serde_json::Value
         "slowed_from_approach_m": r.slowed_from_approach_m,
         "slowed_from_force_n": r.slowed_from_force_n,
         "discarded_steps": r.discarded_steps,
+        "restarts": r.restarts,
+        "partial_cracks": r.partial_cracks,
     })
 }
 
@@ -514,13 +516,24 @@ pub fn run(args: &BrazilianArgs) -> Result<()> {
         r.slowed_from_force_n,
     ) {
         println!(
-            "two speeds: first pass at {} m/s peaked at {:.1} N; failure pass at {} m/s from {:.3} mm ({:.1} N); {} of the steps discarded",
+            "two speeds: first pass at {} m/s peaked at {:.1} N; failure pass at {} m/s from {:.3} mm ({:.1} N); {} of the steps discarded; {} restart(s)",
             cfg.platen_speed_m_s,
             first,
             cfg.platen_speed_m_s * cfg.failure_speed_fraction,
             from * 1e3,
             at,
-            r.discarded_steps
+            r.discarded_steps,
+            r.restarts
+        );
+    }
+    for c in &r.partial_cracks {
+        println!(
+            "partial crack: the reading fell from {:.1} N at {:.3} mm to {:.1} N at {:.3} mm; the disc, still whole, carried more again at {:.3} mm",
+            c.peak_force_n,
+            c.peak_approach_m * 1e3,
+            c.failed_at_force_n,
+            c.failed_at_approach_m * 1e3,
+            c.carried_again_at_approach_m * 1e3
         );
     }
     println!(
