@@ -1203,7 +1203,10 @@ impl GpuBackend {
                 }
             }
             broke.sort_unstable();
-            totals.broken_faces += broke.len() as u64;
+            // The onset and break counts run from the upload; the broken faces are this
+            // advance's only (earlier ones were marked broken-before), so they add to the
+            // world's count, not the upload's.
+            totals.broken_faces = bonds.totals().broken_faces + broke.len() as u64;
             let broken: Vec<u32> = broke.iter().map(|&(_, f)| f).collect();
             // On the device these faces are now broken before the next advance (whose
             // step numbers start again at 0).

@@ -1,0 +1,70 @@
+//! The Brazilian disc on the GPU backend against the CPU reference, on an adapter
+//! (lavapipe in CI). Without one the test skips with a message, unless
+//! `KROSSA_REQUIRE_GPU=1` (set by `.ci/run`), where it fails saying an adapter must exist.
+
+use krossa_dem::{BackendKind, DemError, GpuBackend};
+use krossa_validation::{BrazilianConfig, run_brazilian};
+
+/// Whether a GPU adapter exists (panics where one must and does not).
+fn have_gpu() -> bool {
+    match GpuBackend::new() {
+        Ok(g) => {
+            eprintln!("GPU adapter: {:?}", g.adapter());
+            true
+        }
+        Err(e @ DemError::GpuUnavailable(_)) => {
+            if std::env::var("KROSSA_REQUIRE_GPU").is_ok_and(|v| v == "1") {
+                panic!("KROSSA_REQUIRE_GPU=1: a GPU adapter with SHADER_F64 must exist: {e}");
+            }
+            eprintln!("skipped: no GPU adapter ({e})");
+            false
+        }
+        Err(e) => panic!("the GPU backend failed on an adapter that exists: {e}"),
+    }
+}
+
+/// The tiny weak disc (72 elements, σ̄ = 1 MPa, C = 5 MPa) through both passes of the
+/// two-speed run, its failure, the closed cracks' release and the split, on the device
+/// and on the CPU: the same steps, restart, bonds broken, fragments and split, and the
+/// peak force within 1e-6 relative (the device is f64 with deterministic reductions;
+/// measured 2.8e-11; the issue asks for 1 %). At c3d7812, before the closed cracks, the two parted
+/// on this disc (5828 N on the CPU, 6116 N on the GPU), and the GPU undercounted the
+/// broken faces of every advance but the last (1 against 8).
+#[test]
+fn the_tiny_disc_breaks_the_same_on_the_gpu() {
+    if !have_gpu() {
+        return;
+    }
+    let mut cfg = BrazilianConfig {
+        rings: 2,
+        layers: 1,
+        platen_speed_m_s: 1.0,
+        max_approach_m: 5e-3,
+        ..Default::default()
+    };
+    cfg.bond.normal_strength_pa = 1.0e6;
+    cfg.bond.cohesion_pa = 5.0e6;
+    let cpu = run_brazilian(&cfg, |_, _| {}).unwrap();
+    cfg.backend = BackendKind::Gpu;
+    let gpu = run_brazilian(&cfg, |_, _| {}).unwrap();
+    let rel = (gpu.peak_force_n - cpu.peak_force_n).abs() / cpu.peak_force_n;
+    eprintln!(
+        "peak CPU {} N, GPU {} N (rel {rel:.2e}); {} steps",
+        cpu.peak_force_n, gpu.peak_force_n, cpu.steps
+    );
+    assert!(
+        rel < 1e-6,
+        "CPU {} N, GPU {} N",
+        cpu.peak_force_n,
+        gpu.peak_force_n
+    );
+    assert_eq!(
+        (cpu.steps, cpu.restarts, cpu.split),
+        (gpu.steps, gpu.restarts, gpu.split)
+    );
+    assert_eq!(
+        (cpu.broken_bonds, cpu.fragments),
+        (gpu.broken_bonds, gpu.fragments)
+    );
+    assert!(cpu.split && cpu.restarts == 1 && cpu.broken_bonds > 0);
+}
