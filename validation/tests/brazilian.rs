@@ -1,23 +1,10 @@
 //! Brazilian disc runs on a small disc (fast enough for the test suite), and bad input.
 
+mod common;
+
 use krossa_validation::{
     BrazilianConfig, CalibrationScaling, ValidationError, calibrate_normal_strength, run_brazilian,
 };
-
-/// The 72-element disc (rings 2, layers 1) with a weak bond (σ̄ = 1 MPa, C = 5 MPa),
-/// platens at 1 m/s, at most 5 mm of approach.
-fn tiny_weak_disc() -> BrazilianConfig {
-    let mut cfg = BrazilianConfig {
-        rings: 2,
-        layers: 1,
-        platen_speed_m_s: 1.0,
-        max_approach_m: 5e-3,
-        ..Default::default()
-    };
-    cfg.bond.normal_strength_pa = 1.0e6;
-    cfg.bond.cohesion_pa = 5.0e6;
-    cfg
-}
 
 /// A 72-element disc (rings 2, layers 1) with a weak bond (σ̄ = 1 MPa, C = 5 MPa) so the
 /// peak comes early, platens at 1 m/s: the force rises from near zero (no impact), peaks
@@ -26,7 +13,7 @@ fn tiny_weak_disc() -> BrazilianConfig {
 /// quasi-static at the peak (kinetic / elastic energy < 0.1).
 #[test]
 fn small_disc_splits_past_its_peak() {
-    let cfg = tiny_weak_disc();
+    let cfg = common::tiny_weak_disc();
     let r = run_brazilian(&cfg, |_, _| {}).unwrap();
     assert_eq!(r.elements, 72);
     let (last_d, last_f) = *r.curve.last().unwrap();
@@ -179,7 +166,7 @@ fn bad_input_names_the_key() {
 fn an_unstable_step_is_caught_by_the_energy_guard() {
     let mut cfg = BrazilianConfig {
         sample_every_steps: 1,
-        ..tiny_weak_disc()
+        ..common::tiny_weak_disc()
     };
     let stable = krossa_validation::brazilian_stable_time_step_s(&cfg).unwrap();
     // Measured: the estimate is conservative here (6 × runs and splits, 4437 N against

@@ -2,8 +2,10 @@
 //! (lavapipe in CI). Without one the test skips with a message, unless
 //! `KROSSA_REQUIRE_GPU=1` (set by `.ci/run`), where it fails saying an adapter must exist.
 
+mod common;
+
 use krossa_dem::{BackendKind, DemError, GpuBackend};
-use krossa_validation::{BrazilianConfig, run_brazilian};
+use krossa_validation::run_brazilian;
 
 /// Whether a GPU adapter exists (panics where one must and does not).
 fn have_gpu() -> bool {
@@ -35,15 +37,7 @@ fn the_tiny_disc_breaks_the_same_on_the_gpu() {
     if !have_gpu() {
         return;
     }
-    let mut cfg = BrazilianConfig {
-        rings: 2,
-        layers: 1,
-        platen_speed_m_s: 1.0,
-        max_approach_m: 5e-3,
-        ..Default::default()
-    };
-    cfg.bond.normal_strength_pa = 1.0e6;
-    cfg.bond.cohesion_pa = 5.0e6;
+    let mut cfg = common::tiny_weak_disc();
     let cpu = run_brazilian(&cfg, |_, _| {}).unwrap();
     cfg.backend = BackendKind::Gpu;
     let gpu = run_brazilian(&cfg, |_, _| {}).unwrap();

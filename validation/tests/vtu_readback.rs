@@ -10,6 +10,8 @@
 //! for bit), cells (types, point ids, polyhedron faces) and every cell field (ints exactly,
 //! floats bit for bit) with the world it came from.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -18,7 +20,7 @@ use glam::{DQuat, DVec3};
 use krossa_dem::{BodyInit, DemConfig, ShapeKind, VtuEncoding, World, bodies_vtu, rock_body};
 use krossa_fracture::{BondMaterial, SpringLaw};
 use krossa_geometry::TetMesh;
-use krossa_validation::{BrazilianConfig, disc_mesh, run_brazilian};
+use krossa_validation::{disc_mesh, run_brazilian};
 use serde::Deserialize;
 
 const R_D: f64 = 0.5e-3;
@@ -337,15 +339,7 @@ fn mixed_scene_reads_back_with_rock_and_fragment_ids() {
 #[test]
 fn split_brazilian_disc_frame_shows_the_crack() {
     let Some(py) = python() else { return };
-    let mut cfg = BrazilianConfig {
-        rings: 2,
-        layers: 1,
-        platen_speed_m_s: 1.0,
-        max_approach_m: 5e-3,
-        ..Default::default()
-    };
-    cfg.bond.normal_strength_pa = 1.0e6;
-    cfg.bond.cohesion_pa = 5.0e6;
+    let cfg = common::tiny_weak_disc();
     let mut last: Option<World> = None;
     let r = run_brazilian(&cfg, |world, _| last = Some(world.clone())).unwrap();
     let world = last.unwrap();
