@@ -29,9 +29,9 @@ fn have_gpu() -> bool {
 /// two-speed run, its failure, the closed cracks' release and the split, on the device
 /// and on the CPU: the same steps, restart, bonds broken, fragments and split, and the
 /// peak force within 1e-6 relative (the device is f64 with deterministic reductions;
-/// measured 2.8e-11; the issue asks for 1 %). At c3d7812, before the closed cracks, the two parted
-/// on this disc (5828 N on the CPU, 6116 N on the GPU), and the GPU undercounted the
-/// broken faces of every advance but the last (1 against 8).
+/// measured 2.8e-11; the issue asks for 1 %). At c3d7812 the two parted on this disc
+/// (5828 N on the CPU, 6116 N on the GPU): the GPU's broken-face count kept only the last
+/// advance's breaks, and the failure rule, which needs a broken face, missed the failure.
 #[test]
 fn the_tiny_disc_breaks_the_same_on_the_gpu() {
     if !have_gpu() {
