@@ -13,7 +13,9 @@
 # 3. `krossa bench --backend gpu` on the standard beds (tetrahedra and icosahedra in their
 #    boxes: contacts and walls on the device) and the bonded-pairs beds at 2,000 and
 #    1,024,000 elements; then `krossa bench --backend cpu` on the same bonded beds for
-#    the comparison on the same machine;
+#    the comparison on the same machine; then `--scaling` on both backends: time per step
+#    of the bonded-pairs bed at about 1e3, 1e4, 1e5 and 1e6 elements (the per-step
+#    overhead is its floor at small counts);
 # 4. writes the adapter, the parity results and every figure into OUT.json.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -43,6 +45,9 @@ echo "== bench --backend gpu" >&2
 echo "== bench --backend cpu (bonded beds only, all cores)" >&2
 "$bin" bench --backend cpu --threads 0 --cubes 1 --hulls 1 --bonded 10 --steps 20 >"$log/cpu-small.txt"
 "$bin" bench --backend cpu --threads 0 --cubes 1 --hulls 1 --bonded "$large" --steps 2 >"$log/cpu-large.txt"
+echo "== bench --scaling (time per step from 1e3 to 1e6 elements, both backends)" >&2
+"$bin" bench --backend gpu --scaling --cubes 1 --hulls 1 --bonded 0 --steps 20 >"$log/gpu-scaling.txt"
+"$bin" bench --backend cpu --scaling --threads 0 --cubes 1 --hulls 1 --bonded 0 --steps 20 >"$log/cpu-scaling.txt"
 cat "$log"/gpu-*.txt "$log"/cpu-*.txt >&2
 
 python3 - "$log" "$out" "$parity_rc" "$start" <<'EOF'
@@ -70,6 +75,17 @@ def beds(name):
     adapter = next((l.split(": ", 1)[1] for l in (log / name).read_text().splitlines()
                     if l.startswith("GPU adapter:")), None)
     return {"adapter": adapter, "beds": rows, "ms_per_dispatch": kernels}
+def scaling(name):
+    rows = []
+    for line in (log / name).read_text().splitlines():
+        m = re.match(r"\s*(\d+)\s+([\d.]+)\s+([\d.e+-]+)$", line)
+        if m:
+            rows.append({"elements": int(m.group(1)), "ms_per_step": float(m.group(2)),
+                         "element_steps_per_s": float(m.group(3))})
+        m = re.match(r"\s*(\d+)\s+refused: (.*)$", line)
+        if m:
+            rows.append({"elements": int(m.group(1)), "refused": m.group(2)})
+    return rows
 parity = (log / "parity.txt").read_text()
 result = {
     "parity": {
@@ -82,6 +98,8 @@ result = {
     "gpu_large": beds("gpu-large.txt"),
     "cpu_small": beds("cpu-small.txt"),
     "cpu_large": beds("cpu-large.txt"),
+    "gpu_time_per_step": scaling("gpu-scaling.txt"),
+    "cpu_time_per_step": scaling("cpu-scaling.txt"),
     "wall_s": int(time.time()) - start,
 }
 pathlib.Path(out).write_text(json.dumps(result, indent=2) + "\n")

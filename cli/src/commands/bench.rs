@@ -31,6 +31,53 @@ pub struct BenchArgs {
     /// The backend to measure, `cpu` or `gpu` (`--threads` applies to the CPU only).
     #[arg(long, default_value = "cpu")]
     pub backend: BackendKind,
+    /// Also time the bonded-pairs bed at about 1e3, 1e4, 1e5 and 1e6 elements (n = 8, 17,
+    /// 37, 80): time per step against element count, whose floor at small counts is the
+    /// per-step overhead (launches, synchronisation) that bounds a small chamber.
+    #[arg(long)]
+    pub scaling: bool,
+}
+
+/// Rocks per side of the bonded-pairs beds of `--scaling` (2 n³ elements: 1,024, 9,826,
+/// 101,306 and 1,024,000).
+const SCALING_SIDES: [usize; 4] = [8, 17, 37, 80];
+
+/// Time per step of the bonded-pairs bed against its element count (`--scaling`), on
+/// `backend`: each bed is warmed up for 2 steps, then timed over about 2e7 element-steps
+/// (at least 5 steps, at most 50 × `--steps`), the fastest of `--repeat`. A bed the
+/// backend refuses (e.g. past a GPU's binding limit) is reported and skipped.
+fn scaling(args: &BenchArgs, label: &str, backend: &mut dyn Backend) -> Result<()> {
+    println!("{label}: time per step against element count (bonded-pairs bed)");
+    println!(
+        "{:>10}  {:>12}  {:>16}",
+        "elements", "ms/step", "element-steps/s"
+    );
+    for n in SCALING_SIDES {
+        let mut bed = scenes::bonded_pairs_bed(n)?;
+        let elements = bed.bodies().len();
+        let steps = ((2e7 / elements as f64) as u64).clamp(5, 50 * args.steps.max(1));
+        let measured = scenes::measure(&mut bed, backend, 2).and_then(|_| {
+            let mut best: Option<scenes::Throughput> = None;
+            for _ in 0..args.repeat.max(1) {
+                let t = scenes::measure(&mut bed, backend, steps)?;
+                if best.is_none_or(|b| t.seconds < b.seconds) {
+                    best = Some(t);
+                }
+            }
+            Ok(best)
+        });
+        match measured {
+            Ok(Some(t)) => println!(
+                "{:>10}  {:>12.4}  {:>16.3e}",
+                elements,
+                1e3 * t.seconds / t.steps as f64,
+                t.element_steps_per_s
+            ),
+            Ok(None) => {}
+            Err(e) => println!("{elements:>10}  refused: {e}"),
+        }
+    }
+    Ok(())
 }
 
 /// The fastest of `repeat` measurements of `steps` steps each.
@@ -99,6 +146,10 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             let t = fastest(&mut bed, &mut cpu, 50 * args.steps, args.repeat)?;
             report("bonded pairs bed", cpu.threads(), &bed, &t);
         }
+        if args.scaling {
+            let label = format!("cpu, {} threads", cpu.threads());
+            scaling(args, &label, &mut cpu)?;
+        }
     }
     Ok(())
 }
@@ -139,6 +190,9 @@ fn run_gpu(args: &BenchArgs) -> Result<()> {
         );
     }
     if args.bonded == 0 {
+        if args.scaling {
+            scaling(args, "gpu", &mut gpu)?;
+        }
         return Ok(());
     }
     let mut bed = scenes::bonded_pairs_bed(args.bonded)?;
@@ -160,5 +214,8 @@ fn run_gpu(args: &BenchArgs) -> Result<()> {
         .map(|(k, s)| format!("{k} {:.3}", 1e3 * s))
         .collect();
     println!("{:<22} gpu  ms per dispatch: {}", "", list.join(", "));
+    if args.scaling {
+        scaling(args, "gpu", &mut gpu)?;
+    }
     Ok(())
 }
