@@ -149,9 +149,6 @@ struct FaceOut {
     torque_b: DVec3,
     energy_j: f64,
     events: [(SpringEvent, OnsetMode); 3],
-    /// Every spring open (`u_n ≥ 0`) or one slid more than √A_i: a broken face may be
-    /// released.
-    releasable: bool,
 }
 
 /// All face bonds of a set of rocks, with their damage state.
@@ -383,9 +380,11 @@ impl BondSet {
 
     /// Fills the release flags a checkpoint from before them lacks (as broken).
     fn sync_released(&mut self) {
-        let n = self.face_released.len().min(self.face_broken.len());
-        let missing: Vec<bool> = self.face_broken[n..].to_vec();
-        self.face_released.extend(missing);
+        let n = self.face_released.len();
+        if n < self.face_broken.len() {
+            let missing: Vec<bool> = self.face_broken[n..].to_vec();
+            self.face_released.extend(missing);
+        }
     }
 
     /// Bond index of each of element `e`'s four faces (slot k: the face opposite corner
@@ -469,9 +468,8 @@ impl BondSet {
             if self.is_face_retired(f) || self.is_face_released(f) {
                 continue;
             }
-            // A broken spring of a closed face still pushes with K_n.
-            let intact = springs.len() as f64;
-            let kf = k * face.node_area_m2 * intact;
+            // Every spring of a face not released pushes (a broken one with K_n, closed).
+            let kf = k * face.node_area_m2 * springs.len() as f64;
             out[face.elements[0] as usize] += kf;
             out[face.elements[1] as usize] += kf;
         }
@@ -651,7 +649,7 @@ impl BondSet {
                 report.broken_faces.push(f as u32);
             }
             let evaluated = !self.retired[f] && !self.face_released[f];
-            if evaluated && self.face_broken[f] && out.releasable {
+            if evaluated && self.face_broken[f] && releasable(&law, face, bodies) {
                 self.face_released[f] = true;
                 report.released_faces.push(f as u32);
             }
@@ -663,6 +661,52 @@ impl BondSet {
     }
 }
 
+/// The face's two normals rotated to the world, and their mean (the spring frame's n).
+#[inline(always)]
+fn face_normals(face: &FaceBond, qa: DQuat, qb: DQuat) -> (DVec3, DVec3, DVec3) {
+    let na = qa * face.normal_a;
+    let nb = qb * face.normal_b;
+    // Antiparallel rotated normals (a 180° relative turn) leave no mean: keep a's.
+    let n = (na + nb).try_normalize().unwrap_or(na);
+    (na, nb, n)
+}
+
+/// Node `k`'s lever arms on a and b (world frame) and the relative displacement u of b's
+/// material point from a's.
+#[inline(always)]
+fn node_offset(
+    face: &FaceBond,
+    k: usize,
+    (qa, qb): (DQuat, DQuat),
+    (ca, cb): (DVec3, DVec3),
+) -> (DVec3, DVec3, DVec3) {
+    let ra = qa * face.points_a_m[k];
+    let rb = qb * face.points_b_m[k];
+    (ra, rb, (cb + rb) - (ca + ra))
+}
+
+/// Whether a broken face is released to the contact law (module docs: *Release*): every
+/// spring open, or one moved apart by half a node patch, or the face tilted past 30°;
+/// always without closed cracks. Asked only of broken faces not yet released, in the
+/// sequential pass of [`BondSet::accumulate`], from the same states as the evaluation.
+fn releasable(law: &SpringLaw, face: &FaceBond, bodies: &BodyStates<'_>) -> bool {
+    if !law.closed_cracks {
+        return true;
+    }
+    let [a, b] = face.elements.map(|e| e as usize);
+    let q = (bodies.orientations[a], bodies.orientations[b]);
+    let c = (bodies.positions_m[a], bodies.positions_m[b]);
+    let (na, nb, n) = face_normals(face, q.0, q.1);
+    let moved2 = 0.25 * face.node_area_m2;
+    let (mut open, mut moved) = (true, na.dot(nb) < RELEASE_TILT_COS);
+    for k in 0..3 {
+        let u = node_offset(face, k, q, c).2;
+        open &= u.dot(n) >= -OPEN_TOLERANCE_M;
+        moved |= u.length_squared() > moved2;
+    }
+    open || moved
+}
+
 /// Forces of one face on its two elements (world frame, torques about the centres).
 #[inline]
 fn face_response(
@@ -672,38 +716,21 @@ fn face_response(
     bodies: &BodyStates<'_>,
 ) -> FaceOut {
     let [a, b] = face.elements.map(|e| e as usize);
-    let (qa, qb) = (bodies.orientations[a], bodies.orientations[b]);
-    let (ca, cb) = (bodies.positions_m[a], bodies.positions_m[b]);
+    let q = (bodies.orientations[a], bodies.orientations[b]);
+    let c = (bodies.positions_m[a], bodies.positions_m[b]);
     let (va, vb) = (bodies.velocities_m_s[a], bodies.velocities_m_s[b]);
     let (wa, wb) = (
         bodies.angular_velocities_rad_s[a],
         bodies.angular_velocities_rad_s[b],
     );
-    let na = qa * face.normal_a;
-    let nb = qb * face.normal_b;
-    let sum = na + nb;
-    // Antiparallel rotated normals (a 180° relative turn) leave no mean: keep a's.
-    let n = sum.try_normalize().unwrap_or(na);
-    let mut out = FaceOut {
-        releasable: true,
-        ..FaceOut::default()
-    };
-    // Moved apart by half a node patch, or tilted by more than 30°: the node pairs no
-    // longer face each other (module docs: *Release*).
-    let moved2 = 0.25 * face.node_area_m2;
-    let mut open = true;
-    let mut moved = na.dot(nb) < RELEASE_TILT_COS;
+    let n = face_normals(face, q.0, q.1).2;
+    let mut out = FaceOut::default();
     for (k, spring) in springs.iter_mut().enumerate() {
-        let ra = qa * face.points_a_m[k];
-        let rb = qb * face.points_b_m[k];
-        let u = (cb + rb) - (ca + ra);
+        let (ra, rb, u) = node_offset(face, k, q, c);
         let vrel = (vb + wb.cross(rb)) - (va + wa.cross(ra));
         let u_n = u.dot(n);
         let v_n = vrel.dot(n);
-        let u_s = u - n * u_n;
-        open &= u_n >= -OPEN_TOLERANCE_M;
-        moved |= u.length_squared() > moved2;
-        let resp = node_spring_response(law, spring, u_n, u_s, v_n, vrel - n * v_n);
+        let resp = node_spring_response(law, spring, u_n, u - n * u_n, v_n, vrel - n * v_n);
         out.events[k] = (resp.event, resp.onset);
         let force = (n * resp.t_n_pa + resp.t_s_pa) * face.node_area_m2;
         out.force_a += force;
@@ -712,7 +739,5 @@ fn face_response(
         out.torque_b -= rb.cross(force);
         out.energy_j += resp.energy_j_m2 * face.node_area_m2;
     }
-    // Without closed cracks every broken face goes to the contact law at once.
-    out.releasable = open || moved || !law.closed_cracks;
     out
 }

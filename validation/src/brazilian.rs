@@ -791,6 +791,15 @@ impl LoadCell {
         }
     }
 
+    /// The platens' work on the disc up to the last sample, ∫F d(approach) from the origin
+    /// (the force is 0 there: the platens start at rest in contact), J.
+    fn work_j(&self) -> f64 {
+        match (self.curve.first(), self.integral.last()) {
+            (Some(&(x0, f0)), Some(&i)) => 0.5 * x0 * f0 + i,
+            _ => 0.0,
+        }
+    }
+
     /// Adds a sample (approach `x` never decreasing) and returns the reading there.
     fn push(&mut self, x: f64, f: f64) -> f64 {
         let total = match (self.curve.last(), self.integral.last()) {
@@ -861,11 +870,6 @@ fn carried_again(
         return Ok(false);
     }
     whole()
-}
-
-/// Kinetic energy over bond elastic energy.
-fn kinetic_to_elastic(world: &World) -> f64 {
-    world.kinetic_energy() / world.state().bond_energy_j.max(f64::MIN_POSITIVE)
 }
 
 /// A failure read that was not the disc's (module docs: *Peak = failure*).
@@ -987,10 +991,10 @@ pub fn run_brazilian(
         let reading = pass.cell.push(approach, force);
         on_sample(&pass.world, pass.cell.curve.len() - 1);
         // Energy: the platens are the only source (module docs: *Energy guard*).
-        let (x0, f0) = pass.cell.curve[0];
-        let work_j = 0.5 * x0 * f0 + pass.cell.integral.last().copied().unwrap_or(0.0);
+        let work_j = pass.cell.work_j();
         let kinetic_j = pass.world.kinetic_energy();
-        if kinetic_j + pass.world.state().bond_energy_j > ENERGY_GUARD * work_j {
+        let elastic_j = pass.world.state().bond_energy_j;
+        if kinetic_j + elastic_j > ENERGY_GUARD * work_j {
             return Err(ValidationError::EnergyCreated {
                 kinetic_j,
                 work_j,
@@ -998,6 +1002,7 @@ pub fn run_brazilian(
                 time_step_s: dt,
             });
         }
+        let ratio = kinetic_j / elastic_j.max(f64::MIN_POSITIVE);
         let broken = pass
             .world
             .bonds()
@@ -1005,7 +1010,6 @@ pub fn run_brazilian(
         if pass.failed && partial_cracks.len() < MAX_PARTIAL_CRACKS {
             // A failure the disc carries more than, quasi-statically and still whole, was
             // a partial crack (module docs: *Peak = failure*): the peak goes on.
-            let ratio = kinetic_to_elastic(&pass.world);
             let whole = || -> Result<bool> {
                 Ok(!is_split(
                     &fragment_ranks(&pass.world, &masses)?.0,
@@ -1034,7 +1038,7 @@ pub fn run_brazilian(
             if reading > pass.peak {
                 pass.peak = reading;
                 pass.peak_disp = approach;
-                pass.ratio = kinetic_to_elastic(&pass.world);
+                pass.ratio = ratio;
                 pass.census_at_peak = census(&pass.world, radius, approach, reading);
             } else if broken && reading < cfg.failure_drop_fraction * pass.peak {
                 // The disc has failed: later force spikes (fragments rattling against
@@ -1067,13 +1071,9 @@ pub fn run_brazilian(
                     cfg,
                     cfg.platen_speed_m_s * cfg.failure_speed_fraction,
                 )?;
-                slowed = Some((
-                    platen_approach_m(&resumed.world, cfg),
-                    resumed.reading(),
-                    first_peak,
-                ));
-                // Partial cracks after the restart point are run again.
                 let restart_at = platen_approach_m(&resumed.world, cfg);
+                slowed = Some((restart_at, resumed.reading(), first_peak));
+                // Partial cracks after the restart point are run again.
                 partial_cracks.retain(|c| c.carried_again_at_approach_m <= restart_at);
                 restarts += 1;
                 mode = Mode::Slow;

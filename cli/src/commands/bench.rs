@@ -56,24 +56,16 @@ fn scaling(args: &BenchArgs, label: &str, backend: &mut dyn Backend) -> Result<(
         let mut bed = scenes::bonded_pairs_bed(n)?;
         let elements = bed.bodies().len();
         let steps = ((2e7 / elements as f64) as u64).clamp(5, 50 * args.steps.max(1));
-        let measured = scenes::measure(&mut bed, backend, 2).and_then(|_| {
-            let mut best: Option<scenes::Throughput> = None;
-            for _ in 0..args.repeat.max(1) {
-                let t = scenes::measure(&mut bed, backend, steps)?;
-                if best.is_none_or(|b| t.seconds < b.seconds) {
-                    best = Some(t);
-                }
-            }
-            Ok(best)
-        });
+        let measured = scenes::measure(&mut bed, backend, 2)
+            .map_err(anyhow::Error::from)
+            .and_then(|_| fastest(&mut bed, backend, steps, args.repeat));
         match measured {
-            Ok(Some(t)) => println!(
+            Ok(t) => println!(
                 "{:>10}  {:>12.4}  {:>16.3e}",
                 elements,
                 1e3 * t.seconds / t.steps as f64,
                 t.element_steps_per_s
             ),
-            Ok(None) => {}
             Err(e) => println!("{elements:>10}  refused: {e}"),
         }
     }
