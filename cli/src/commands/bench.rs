@@ -151,10 +151,22 @@ fn run_gpu(_: &BenchArgs) -> Result<()> {
     anyhow::bail!("this krossa was built without the `gpu` feature")
 }
 
+/// The time of each kernel of the step per dispatch on `bed`'s state, one line.
+#[cfg(feature = "gpu")]
+fn print_kernel_times(gpu: &mut krossa_dem::GpuBackend, bed: &World, steps: u64) -> Result<()> {
+    let kernels = gpu.kernel_times(bed, steps.clamp(1, 1000) as u32)?;
+    let list: Vec<String> = kernels
+        .iter()
+        .map(|(k, s)| format!("{k} {:.3}", 1e3 * s))
+        .collect();
+    println!("{:<22} gpu  ms per dispatch: {}", "", list.join(", "));
+    Ok(())
+}
+
 /// The GPU backend on the standard beds (the tetrahedra bed as built, the icosahedra bed
 /// compacted on the CPU for 0.1 s first, as the CPU bench does, both in their boxes of
-/// walls) and on the bonded-pairs bed: element-steps/s, then the time of each kernel per
-/// dispatch on the bonded-pairs bed.
+/// walls) and on the bonded-pairs bed: element-steps/s, each followed by the time of each
+/// kernel per dispatch on that bed.
 #[cfg(feature = "gpu")]
 fn run_gpu(args: &BenchArgs) -> Result<()> {
     let mut gpu = krossa_dem::GpuBackend::new()?;
@@ -180,6 +192,7 @@ fn run_gpu(args: &BenchArgs) -> Result<()> {
             t.contacts.1,
             bed.config().time_step_s
         );
+        print_kernel_times(&mut gpu, bed, args.steps)?;
     }
     if args.bonded == 0 {
         if args.scaling {
@@ -200,12 +213,7 @@ fn run_gpu(args: &BenchArgs) -> Result<()> {
         t.seconds,
         bed.config().time_step_s
     );
-    let kernels = gpu.kernel_times(&bed, args.steps.clamp(1, 1000) as u32)?;
-    let list: Vec<String> = kernels
-        .iter()
-        .map(|(k, s)| format!("{k} {:.3}", 1e3 * s))
-        .collect();
-    println!("{:<22} gpu  ms per dispatch: {}", "", list.join(", "));
+    print_kernel_times(&mut gpu, &bed, args.steps)?;
     if args.scaling {
         scaling(args, "gpu", &mut gpu)?;
     }
