@@ -992,12 +992,22 @@ fn a_bed_dropped_into_a_box_matches_the_cpu() {
 /// A world of `walls` and 1 cm icosahedral rocks (stretched and turned, seeded) at
 /// `centres` with velocities `v`, under gravity, dt = dt_c.
 fn rocks_among_walls(walls: Vec<krossa_dem::Wall>, centres: &[DVec3], v: DVec3) -> World {
+    rocks_among_walls_by(walls, centres, v, |k| 1.1 + 0.05 * k as f64)
+}
+
+/// [`rocks_among_walls`] with rock k stretched by `stretch_y(k)` along its y.
+fn rocks_among_walls_by(
+    walls: Vec<krossa_dem::Wall>,
+    centres: &[DVec3],
+    v: DVec3,
+    stretch_y: impl Fn(usize) -> f64,
+) -> World {
     let bodies: Vec<krossa_dem::BodyInit> = centres
         .iter()
         .enumerate()
         .map(|(k, c)| {
             let q = glam::DQuat::from_axis_angle(DVec3::new(1.0, 2.0, 3.0).normalize(), k as f64);
-            let stretch = DVec3::new(1.0, 1.1 + 0.05 * k as f64, 1.2);
+            let stretch = DVec3::new(1.0, stretch_y(k), 1.2);
             let mut rock = krossa_dem::rock_body(
                 krossa_dem::ShapeKind::Icosahedron,
                 0.01,
@@ -1258,15 +1268,78 @@ fn precessing_and_translating_plates_match_the_cpu() {
          {xi_max:.2e} m, body contacts {most:?}, {worst:?}",
         on_cpu.contact_counts().1
     );
-    let work: Vec<f64> = on_cpu
+    assert_every_wall_worn(&on_cpu);
+}
+
+/// Every wall of `world` has wear work: every wall was touched, sliding.
+fn assert_every_wall_worn(world: &World) {
+    let work: Vec<f64> = world
         .wall_wear()
         .iter()
         .map(|w| w.work_j.iter().sum())
         .collect();
     assert!(
         work.iter().all(|&w| w > 0.0),
-        "both plates touched: {work:?}"
+        "every wall touched: {work:?}"
     );
+}
+
+/// More wall pairs than `wall.wgsl` cuts its list into chunks (256), from two walls in
+/// turn: 320 rocks (1 cm icosahedra, a 20 × 16 grid, 3 and 1.5 cm apart) thrown at two
+/// abutting plates from out of reach (no wall pairs at the start: the device's wall-pair
+/// buffers and the scratch with the triangle references grow from 64 to 320 at a
+/// rebuild), consecutive rocks over alternate plates, so that each chunk of the per-wall
+/// load sums holds a pair of each wall. 4,800 steps in 12 samples; the comparisons of
+/// `contact_parity` (the wall samples of both plates: load, triangle forces, wear work
+/// and peak pressures within 1e-6 relative). The device sums each wall's load over
+/// chunks, the CPU over the list: they agree to round-off (measured on lavapipe: wall
+/// samples 5e-16 relative, velocities 3e-15 m/s). Its triangle sums run in the CPU's
+/// order.
+#[test]
+fn many_wall_pairs_on_two_plates_match_the_cpu() {
+    let Some(mut gpu) = gpu() else { return };
+    let plate = |name: &str, x: f64| {
+        krossa_dem::WallSpec::Plane {
+            name: name.into(),
+            center_m: DVec3::new(x, 0.0, 0.0),
+            normal: DVec3::Z,
+            half_size_m: 0.15,
+            wear_coefficient_per_pa: 1e-13,
+            motion: krossa_dem::WallMotion::Fixed,
+        }
+        .build()
+        .unwrap()
+    };
+    let walls = vec![plate("left", -0.15), plate("right", 0.15)];
+    // Rock k over the left plate for even k, the right for odd k.
+    let centres: Vec<DVec3> = (0..320)
+        .map(|k| {
+            let (col, row) = (k % 2 * 10 + k / 2 % 10, k / 20);
+            DVec3::new(
+                -0.285 + 0.03 * col as f64,
+                -0.1125 + 0.015 * row as f64,
+                0.0068,
+            )
+        })
+        .collect();
+    let v = DVec3::new(0.1, 0.05, -1.0);
+    let start = rocks_among_walls_by(walls, &centres, v, |k| 1.1 + 0.05 * (k % 4) as f64);
+    assert!(start.state().wall_pairs.pairs.is_empty());
+    let (_, _, worst, on_cpu, _) = contact_parity(&mut gpu, &start, 12, 400, [1e-10, 1e-7]);
+    let st = on_cpu.state();
+    let pairs = st.wall_pairs.pairs.len();
+    let on_each = [0, 1].map(|w| st.wall_pairs.pairs.iter().filter(|p| p[1] == w).count());
+    eprintln!(
+        "two plates: {pairs} wall pairs ({on_each:?} per plate), wall contacts at the end {}, \
+         {worst:?}",
+        on_cpu.contact_counts().1
+    );
+    // More than one pair per chunk, both walls in most chunks.
+    assert!(
+        pairs > 256 && on_each.iter().all(|&n| n > 128),
+        "{on_each:?}"
+    );
+    assert_every_wall_worn(&on_cpu);
 }
 
 /// The wall's own features: rocks thrown onto the boundary edges and corners of small

@@ -861,8 +861,12 @@ fn adj_sort(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (i >= params.n_bodies) {
         return;
     }
-    let base = s_adj() + sload(s_adjn() + i);
-    let n = sload(s_adjn() + i + 1u) - sload(s_adjn() + i);
+    sort_scratch(s_adj() + sload(s_adjn() + i), sload(s_adjn() + i + 1u) - sload(s_adjn() + i));
+    sstore(s_first() + i, first_pair_of(false, n_pairs, i));
+}
+
+// Sorts the n scratch words from base, ascending (insertion sort: the lists are short).
+fn sort_scratch(base: u32, n: u32) {
     for (var k = 1u; k < n; k += 1u) {
         let v = sload(base + k);
         var m = k;
@@ -872,7 +876,6 @@ fn adj_sort(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
         sstore(base + m, v);
     }
-    sstore(s_first() + i, first_pair_of(false, n_pairs, i));
 }
 
 // The first of the n (sorted) current pairs whose first body is not below i: the body

@@ -437,9 +437,11 @@ pub(super) fn read_pairs(pairs: &[u8], hist: &[u8], n: usize) -> PairHistory<[u3
 }
 
 /// Words of the rebuild's and the gather's scratch for `n` bodies and `cap` pairs (the
-/// regions of `contact.wgsl`, then the wall rebuild's two per-body counts of `wall.wgsl`).
-pub(super) fn scratch_words(n: usize, cap: usize) -> usize {
-    6 * n + 6 + 4 * cap
+/// regions of `contact.wgsl`), then of `wall.wgsl`'s: the wall rebuild's two per-body
+/// counts, and for `n_tris` wall triangles and `tri_cap` candidate triangles the triangle
+/// references (per triangle its first and a cursor, up to 4 per candidate triangle).
+pub(super) fn scratch_words(n: usize, cap: usize, n_tris: usize, tri_cap: usize) -> usize {
+    6 * n + 6 + 4 * cap + 2 * n_tris + 1 + 4 * tri_cap
 }
 
 /// The springs read back.

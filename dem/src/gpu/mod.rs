@@ -11,7 +11,8 @@
 //! wear), and a control block. It uploads when the world's revision is not the one it
 //! stamped after its last [`Backend::advance`] (the wall sums and wear at every advance:
 //! taking a sample resets them in the world), records all the steps of an advance as
-//! compute dispatches (eight kernels per step, `step.wgsl`, `contact.wgsl`, `wall.wgsl`),
+//! compute dispatches (ten kernels per step, six without walls; `step.wgsl`,
+//! `contact.wgsl`, `wall.wgsl`),
 //! and reads back once, at the end of the advance (bodies, springs, face outputs, pairs
 //! and histories, wall pairs and sums, control block).
 //!
@@ -43,10 +44,18 @@
 //! the CPU's keys and order) and the wall law (`resolve_pair` with the wall's motion,
 //! m* the body's mass), each contact's force, F_n and Archard power F_n |v_slip| kept; per
 //! body the wall forces gathered after its body contacts and before its bonds (the CPU's
-//! order); per wall (`wall_reduce`, one invocation each) its load (force, moment about its
-//! reference point), the sample sums, and per triangle the force, normal-force and wear
-//! work sums, over the wall pairs in list order and their contacts in order, exactly the
-//! CPU's sums. At a rebuild, per body its candidate triangles wall by wall
+//! order); per wall its load (force, moment about its reference point) and sample sums in
+//! two levels, so that no invocation walks the whole list: the wall-pair list cut into
+//! 256 chunks, per (chunk, wall) the chunk's pairs summed in list order (`wall_partial`),
+//! then per wall its chunk sums in chunk order (`wall_reduce`): deterministic, equal to
+//! the CPU's list-order sum to round-off (5e-16 relative measured with 320 wall pairs);
+//! per triangle (`wall_tri_sums`, one invocation each) the force, normal-force and wear
+//! work sums over the wall pairs that can put a contact on it and their contacts, in list
+//! and contact order: exactly the CPU's sums. Those triangle references (per triangle,
+//! the wall pairs with it among their candidates or as the first triangle of a convex
+//! edge of one: where `wall_contacts` puts a contact) are counted, prefix-summed, filled
+//! and sorted after the upload and each rebuild (`tref_*`, in the pair-list scratch, up
+//! to 4 per candidate triangle). At a rebuild, per body its candidate triangles wall by wall
 //! (`triangle_pairs`' exact test — the CPU's grid only proposes — on all triangles),
 //! counted, prefix-summed, filled, the wall pairs' histories carried over by (body, wall).
 //! [`World::take_wall_samples`], the triangle forces, the wear work, depth and peak
@@ -84,9 +93,9 @@
 //! stage is not used ([`DemError::GpuUnavailable`]). So it steps worlds of bonded rocks,
 //! free elements and rigid rocks, with contacts and kinematic walls, exactly as the CPU
 //! would, or says why it cannot. Cost to know: the wall candidate search tests every
-//! triangle per body at a rebuild, and `wall_reduce` is one invocation per wall walking
-//! all wall pairs each step (deterministic, serial per wall): fine for boxes, drums and
-//! platens, slow for a liner of thousands of triangles under thousands of rocks.
+//! triangle per body at a rebuild (bodies × triangles tests; the CPU's grid proposes
+//! fewer), and the rebuild's prefix sums are one workgroup of 256 (at 10⁶ bodies, 4,000
+//! words per invocation).
 //!
 //! **Precision: f64 on the device** (the adapter must have [`wgpu::Features::SHADER_F64`];
 //! lavapipe has it, and so do data-centre GPUs, the H100 at half its f32 rate). The
@@ -140,7 +149,7 @@ use crate::{Backend, DemError, PhaseTimes, World};
 
 /// The kernels of `step.wgsl` and `contact.wgsl`, in source order (the order naga lists
 /// them): dispatched by name through [`kernel`].
-const KERNELS: [&str; 27] = [
+const KERNELS: [&str; 34] = [
     "kick_drift",
     "bond_faces",
     "gather_kick",
@@ -163,22 +172,49 @@ const KERNELS: [&str; 27] = [
     "adj_fill",
     "adj_sort",
     "wall_contacts",
+    "wall_partial",
+    "wall_tri_sums",
     "wall_reduce",
     "wall_count",
     "wall_scan",
     "wall_fill",
     "wall_commit",
+    "tref_clear",
+    "tref_count",
+    "tref_scan",
+    "tref_fill",
+    "tref_sort",
 ];
 /// One step's kernels, in dispatch order.
-const STEP: [&str; 8] = [
+const STEP: [&str; 10] = [
     "kick_drift",
     "pose_cores",
     "contact_pairs",
     "wall_contacts",
     "bond_faces",
     "gather_kick",
+    "wall_partial",
+    "wall_tri_sums",
     "wall_reduce",
     "finish_step",
+];
+/// The step's kernels that only walls need (not dispatched in a world without walls).
+const WALL_STEP: [&str; 4] = [
+    "wall_contacts",
+    "wall_partial",
+    "wall_tri_sums",
+    "wall_reduce",
+];
+/// `wall.wgsl`'s `W_CHUNKS`: the chunks the wall-pair list is cut into for the loads.
+const W_CHUNKS: usize = 256;
+/// The kernels that build the triangle references of the wall pairs (`wall.wgsl`), after
+/// the upload and each rebuild.
+const TREF: [&str; 5] = [
+    "tref_clear",
+    "tref_count",
+    "tref_scan",
+    "tref_fill",
+    "tref_sort",
 ];
 /// Storage buffers of the step's bind group (bindings 0..).
 const BINDINGS: usize = 26;
@@ -189,6 +225,7 @@ const B_PAIRS: usize = 11;
 const B_PAIRS_PREV: usize = 12;
 const B_HIST: usize = 14;
 const B_HIST_PREV: usize = 15;
+const B_SCRATCH: usize = 16;
 /// Bindings of the walls (`wall.wgsl`): the static topology, the per-batch table of
 /// poses, then the buffers whose size follows the wall-pair capacity (the wall pairs,
 /// the ones before the last rebuild, the candidate triangles, the histories, the ones
@@ -274,8 +311,9 @@ struct Resources {
     n_pairs: usize,
     /// The bond totals at the upload (the device counts events since).
     totals_at_upload: BondTotals,
-    /// Walls of the world.
+    /// Walls of the world, and their triangles.
     n_walls: usize,
+    n_tris: usize,
     /// Wall pairs and candidate triangles the wall-pair buffers hold.
     wall_cap: usize,
     tri_cap: usize,
@@ -494,7 +532,7 @@ impl GpuBackend {
         );
         self.queue.write_buffer(&res.buffers[B_WTABLE], 0, &table.0);
         let mut out = Vec::with_capacity(STEP.len());
-        for name in STEP {
+        for name in step_kernels(res, 0) {
             let n = step_groups(res, name);
             self.queue.write_buffer(res.control(), 0, &bytes);
             wait(&self.device)?;
@@ -585,15 +623,17 @@ impl GpuBackend {
     }
 
     /// The pair-sized buffers for `cap` pairs of `n` bodies (pairs and histories given, or
-    /// zeroed), checked against the binding limits.
+    /// zeroed), the scratch also sized for `walls`' (triangles, candidate-triangle
+    /// capacity), checked against the binding limits.
     fn pair_buffers(
         &self,
         n: usize,
         cap: usize,
+        walls: (usize, usize),
         contents: Option<(&[u8], &[u8])>,
     ) -> Result<[wgpu::Buffer; 6], DemError> {
         let hist_len = cap * layout::MAX_CONTACTS * layout::HIST_BYTES;
-        let scratch_len = 4 * layout::scratch_words(n, cap);
+        let scratch_len = 4 * layout::scratch_words(n, cap, walls.0, walls.1);
         for (name, len, per) in [
             (
                 "pair histories",
@@ -706,12 +746,20 @@ impl GpuBackend {
             self.buffer("geo", Some(&cores.geo), 0),
             self.buffer("posed", None, 32 * cores.posed_vec4s),
         ];
-        buffers.extend(self.pair_buffers(b.len(), cap, Some((&pairs, &hist)))?);
+        let n_tris: usize = world.walls.iter().map(|w| w.mesh.triangles().len()).sum();
+        buffers.extend(self.pair_buffers(
+            b.len(),
+            cap,
+            (n_tris, tri_cap),
+            Some((&pairs, &hist)),
+        )?);
         buffers.push(self.buffer("wall topo", Some(&walls.topo), 0));
         buffers.push(self.buffer("wall table", None, table_len));
         let [wp, wh, wt] = &wall_lists;
         buffers.extend(self.wall_buffers(wall_cap, tri_cap, Some([wp, wh, wt]))?);
-        buffers.push(self.buffer("wall acc", None, 8 * walls.acc_words));
+        // The loads' chunk sums after the world's accumulators (`wall_partial`).
+        let acc_len = 8 * (walls.acc_words + 6 * W_CHUNKS * world.walls.len());
+        buffers.push(self.buffer("wall acc", None, acc_len));
         let bind_group = self.bind_group(&buffers);
         for (kind, scope) in [("validation", validation), ("out of memory", scope)] {
             if let Some(e) = pollster::block_on(scope.pop()) {
@@ -730,6 +778,7 @@ impl GpuBackend {
             n_pairs,
             totals_at_upload: st.bonds.as_ref().map(|s| s.totals()).unwrap_or_default(),
             n_walls: world.walls.len(),
+            n_tris,
             wall_cap,
             tri_cap,
             n_wpairs,
@@ -750,6 +799,7 @@ impl GpuBackend {
                 pass.set_pipeline(&pipes[kernel(name)]);
                 pass.dispatch_workgroups(g, 1, 1);
             }
+            record_trefs(pass, pipes, &res);
         });
         self.res = Some(res);
         self.synced = Some(world.revision());
@@ -760,7 +810,7 @@ impl GpuBackend {
     /// and its histories (the rebuild's scratch is rebuilt by the caller).
     fn grow(&self, res: &mut Resources, need: usize) -> Result<(), DemError> {
         let cap = need.max(2 * res.cap);
-        let fresh = self.pair_buffers(res.n_bodies, cap, None)?;
+        let fresh = self.pair_buffers(res.n_bodies, cap, (res.n_tris, res.tri_cap), None)?;
         let mut encoder = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -816,7 +866,8 @@ impl GpuBackend {
     }
 
     /// Grows the wall-pair-sized buffers of `res` to hold `pairs` wall pairs and `tris`
-    /// candidate triangles, keeping the wall-pair list and its histories.
+    /// candidate triangles, keeping the wall-pair list and its histories (the scratch,
+    /// where the candidate triangles grow, is rebuilt by the caller).
     fn grow_walls(&self, res: &mut Resources, pairs: usize, tris: usize) -> Result<(), DemError> {
         let grown = |need: usize, have: usize| {
             if need > have {
@@ -845,6 +896,13 @@ impl GpuBackend {
         self.queue.submit([encoder.finish()]);
         for (k, buf) in fresh.into_iter().enumerate() {
             res.buffers[B_WPAIRS + k] = buf;
+        }
+        if tri_cap != res.tri_cap {
+            // The scratch holds the triangle references (up to 4 per candidate triangle);
+            // the caller recounts into the fresh one.
+            let words = layout::scratch_words(res.n_bodies, res.cap, res.n_tris, tri_cap);
+            self.check_binding("pair-list scratch", 4 * words, 16)?;
+            res.buffers[B_SCRATCH] = self.buffer("scratch", None, 4 * words);
         }
         res.bind_group = self.bind_group(&res.buffers);
         res.wall_cap = cap;
@@ -1008,9 +1066,10 @@ impl GpuBackend {
                     pass.set_pipeline(&pipes[kernel(name)]);
                     pass.dispatch_workgroups(g, 1, 1);
                 }
+                record_trefs(pass, pipes, &res);
                 // The rest of the step (its drift and pose are done).
-                for name in &STEP[2..] {
-                    let g = if *name == "contact_pairs" {
+                for name in step_kernels(&res, 2) {
+                    let g = if name == "contact_pairs" {
                         gc
                     } else {
                         step_groups(&res, name)
@@ -1083,7 +1142,7 @@ impl GpuBackend {
             );
             self.record(res, |pass, pipes| {
                 for _ in 0..batch {
-                    for name in STEP {
+                    for name in step_kernels(res, 0) {
                         pass.set_pipeline(&pipes[kernel(name)]);
                         pass.dispatch_workgroups(step_groups(res, name), 1, 1);
                     }
@@ -1259,12 +1318,45 @@ fn control_block(res: &Resources, pending: bool) -> Vec<u8> {
     control.iter().flat_map(|w| w.to_le_bytes()).collect()
 }
 
+/// Records the build of the wall pairs' triangle references (`wall.wgsl`'s `tref_*`) for
+/// the `res.n_wpairs` wall pairs on the device; nothing in a world without walls.
+fn record_trefs(
+    pass: &mut wgpu::ComputePass<'_>,
+    pipes: &[wgpu::ComputePipeline],
+    res: &Resources,
+) {
+    if res.n_walls == 0 {
+        return;
+    }
+    for name in TREF {
+        let g = match name {
+            "tref_clear" => groups(res.n_tris + 1),
+            "tref_count" | "tref_fill" => groups(res.n_wpairs),
+            "tref_scan" => 1,
+            _ => groups(res.n_tris),
+        };
+        pass.set_pipeline(&pipes[kernel(name)]);
+        pass.dispatch_workgroups(g, 1, 1);
+    }
+}
+
+/// The step's kernels in dispatch order, from `from` on (the wall kernels only where the
+/// world has walls).
+fn step_kernels(res: &Resources, from: usize) -> impl Iterator<Item = &'static str> + '_ {
+    STEP[from..]
+        .iter()
+        .copied()
+        .filter(|k| res.n_walls > 0 || !WALL_STEP.contains(k))
+}
+
 /// Workgroups of step kernel `name`.
 fn step_groups(res: &Resources, name: &str) -> u32 {
     match name {
         "bond_faces" => groups(res.n_faces),
         "contact_pairs" => groups(res.n_pairs),
         "wall_contacts" => groups(res.n_wpairs),
+        "wall_partial" => groups(W_CHUNKS * res.n_walls),
+        "wall_tri_sums" => groups(res.n_tris),
         "wall_reduce" => groups(res.n_walls),
         "finish_step" => 1,
         _ => groups(res.n_bodies),

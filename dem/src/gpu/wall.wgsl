@@ -421,38 +421,117 @@ fn wall_sum(i: u32, f: vec3<f64>, t: vec3<f64>) -> array<vec3<f64>, 2> {
     return array<vec3<f64>, 2>(fs, ts);
 }
 
-// Per wall (one invocation each): its load (force, moment about its reference point),
-// its sample sums, and per triangle the force, normal force and wear work, summed over
-// the wall pairs in list order and their contacts in order, as the CPU's reduction.
+// The per-wall loads in two levels, so that no invocation walks the whole list: the
+// wall-pair list cut into W_CHUNKS chunks of ceil(n / W_CHUNKS) consecutive pairs; per
+// (chunk, wall) the sum of the chunk's pairs of that wall in list order (`wall_partial`),
+// then per wall the sum of its chunk sums in chunk order (`wall_reduce`). Deterministic;
+// the CPU sums the same terms in list order (the two agree to round-off).
+const W_CHUNKS: u32 = 256u;
+
+// f64 words of `wacc` before the chunk sums (per wall 12, per triangle 5).
+fn wacc_parts() -> u32 {
+    let last = wall_of(params.n_walls - 1u);
+    return last.acc_at + 5u * last.nt;
+}
+
+// The global index of triangle 0 of wall `wl` (triangles numbered wall after wall).
+fn first_tri(wl: Wall) -> u32 {
+    return (wl.acc_at - 12u * params.n_walls) / 5u;
+}
+
+// Per (chunk, wall): the force on the wall and the moment on it over the chunk's pairs.
+@compute @workgroup_size(64)
+fn wall_partial(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let g = gid.x;
+    if (g >= W_CHUNKS * params.n_walls || latched()) {
+        return;
+    }
+    let c = g / params.n_walls;
+    let w = g % params.n_walls;
+    let n = atomicLoad(&control[C_NWPAIRS]);
+    let per = (n + W_CHUNKS - 1u) / W_CHUNKS;
+    let lo = min(c * per, n);
+    let hi = min(lo + per, n);
+    var force = vec3<f64>(0.0);
+    var moment = vec3<f64>(0.0);
+    for (var p = lo; p < hi; p += 1u) {
+        let pr = wpairs[p];
+        if (pr.y != w || (pr.z & 0xffu) == 0u) {
+            continue;
+        }
+        let base = p * WOUT_STRIDE;
+        force += wout[base].xyz;
+        moment += wout[base + 2u].xyz;
+    }
+    let at = wacc_parts() + 6u * g;
+    for (var k = 0u; k < 3u; k += 1u) {
+        wacc[at + k] = force[k];
+        wacc[at + 3u + k] = moment[k];
+    }
+}
+
+// Per triangle (global index): its force, normal-force and wear-work sums, over the wall
+// pairs that can put a contact on it (`tri_refs`, in list order) and their contacts in
+// order: exactly the CPU's sums (the same terms added in the same order).
+@compute @workgroup_size(64)
+fn wall_tri_sums(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let g = gid.x;
+    if (g >= n_tris() || latched()) {
+        return;
+    }
+    let lo = sload(s_tref_n() + g);
+    let hi = sload(s_tref_n() + g + 1u);
+    if (lo == hi) {
+        return;
+    }
+    let at = 12u * params.n_walls + 5u * g;
+    var f = vec3<f64>(wacc[at], wacc[at + 1u], wacc[at + 2u]);
+    var f_n = wacc[at + 3u];
+    var work = wacc[at + 4u];
+    var last = NONE;
+    for (var r = lo; r < hi; r += 1u) {
+        let p = sload(s_tref() + r);
+        if (p == last) {
+            continue;
+        }
+        last = p;
+        let pr = wpairs[p];
+        let len = pr.z & 0xffu;
+        let t = g - first_tri(wall_of(pr.y));
+        let base = p * WOUT_STRIDE;
+        for (var k = 0u; k < len; k += 1u) {
+            let c1 = wout[base + 4u + 2u * k];
+            if (u32(c1.y) != t) {
+                continue;
+            }
+            let c0 = wout[base + 3u + 2u * k];
+            f += c0.xyz;
+            f_n += c0.w;
+            work += c1.x * params.dt;
+        }
+    }
+    wacc[at] = f.x;
+    wacc[at + 1u] = f.y;
+    wacc[at + 2u] = f.z;
+    wacc[at + 3u] = f_n;
+    wacc[at + 4u] = work;
+}
+
+// Per wall (one invocation each): its load (force, moment about its reference point) as
+// the sum of its chunk sums, and its sample sums.
 @compute @workgroup_size(64)
 fn wall_reduce(@builtin(global_invocation_id) gid: vec3<u32>) {
     let w = gid.x;
     if (w >= params.n_walls || latched()) {
         return;
     }
-    let wl = wall_of(w);
-    let n = atomicLoad(&control[C_NWPAIRS]);
     var force = vec3<f64>(0.0);
     var moment = vec3<f64>(0.0);
-    for (var p = 0u; p < n; p += 1u) {
-        let pr = wpairs[p];
-        let len = pr.z & 0xffu;
-        if (pr.y != w || len == 0u) {
-            continue;
-        }
-        let base = p * WOUT_STRIDE;
-        force += wout[base].xyz;
-        moment += wout[base + 2u].xyz;
-        for (var k = 0u; k < len; k += 1u) {
-            let c0 = wout[base + 3u + 2u * k];
-            let c1 = wout[base + 4u + 2u * k];
-            let at = wl.acc_at + 5u * u32(c1.y);
-            wacc[at] += c0.x;
-            wacc[at + 1u] += c0.y;
-            wacc[at + 2u] += c0.z;
-            wacc[at + 3u] += c0.w;
-            wacc[at + 4u] += c1.x * params.dt;
-        }
+    let parts = wacc_parts();
+    for (var c = 0u; c < W_CHUNKS; c += 1u) {
+        let at = parts + 6u * (c * params.n_walls + w);
+        force += vec3<f64>(wacc[at], wacc[at + 1u], wacc[at + 2u]);
+        moment += vec3<f64>(wacc[at + 3u], wacc[at + 4u], wacc[at + 5u]);
     }
     let l = 12u * w;
     for (var k = 0u; k < 3u; k += 1u) {
@@ -467,6 +546,22 @@ fn wall_reduce(@builtin(global_invocation_id) gid: vec3<u32>) {
 
 fn s_wall_t() -> u32 { return s_adj() + atomicLoad(&control[C_CAP]); }
 fn s_wall_p() -> u32 { return s_wall_t() + params.n_bodies + 1u; }
+// Per triangle (global index) the first of its references (n_tris() + 1: the scan), the
+// fill cursors, then the references: per triangle the wall pairs that can put a contact
+// on it, sorted (a pair may appear twice in a row: counted once). Built after the wall
+// pairs (`tref_*`) and kept until the next rebuild.
+fn s_tref_n() -> u32 { return s_wall_p() + params.n_bodies + 1u; }
+fn s_tref_c() -> u32 { return s_tref_n() + n_tris() + 1u; }
+fn s_tref() -> u32 { return s_tref_c() + n_tris(); }
+
+// Triangles of all walls.
+fn n_tris() -> u32 {
+    if (params.n_walls == 0u) {
+        return 0u;
+    }
+    let last = wall_of(params.n_walls - 1u);
+    return first_tri(last) + last.nt;
+}
 
 // The candidate triangles of body i, wall by wall (`triangle_pairs`' exact test:
 // |c - m_t| < reach + r_t and the triangle within reach, reach = r_i + skin + r_w), and
@@ -562,4 +657,76 @@ fn wall_fill(@builtin(global_invocation_id) gid: vec3<u32>) {
 fn wall_commit() {
     atomicStore(&control[C_NWPAIRS], atomicLoad(&control[C_NEW_WPAIRS]));
     atomicStore(&control[C_NWTRIS], atomicLoad(&control[C_NEW_WTRIS]));
+}
+
+// ---- the triangle references of the wall pairs (after each rebuild and the upload) ----
+
+// The triangles wall pair p can put a contact on: its candidates (body vertices, wall
+// vertices), and the first triangle of each convex edge of a candidate (edge-edge
+// contacts, `wall_contacts`' attribution); counted per triangle, or written.
+fn tref_visit(p: u32, write: bool) {
+    let pr = wpairs[p];
+    let wl = wall_of(pr.y);
+    let g0 = first_tri(wl);
+    let n_t = pr.z >> 8u;
+    for (var s = 0u; s < n_t; s += 1u) {
+        let t = wtris[pr.w + s];
+        tref_add(g0 + t, p, write);
+        for (var k = 0u; k < 3u; k += 1u) {
+            let e = wedge(wl, wtri_edge(wl, t, k));
+            if (e.w != 0u && e.z != t) {
+                tref_add(g0 + e.z, p, write);
+            }
+        }
+    }
+}
+
+fn tref_add(g: u32, p: u32, write: bool) {
+    if (write) {
+        let k = atomicAdd(&scratch[s_tref_c() + g], 1u);
+        sstore(s_tref() + sload(s_tref_n() + g) + k, p);
+    } else {
+        atomicAdd(&scratch[s_tref_n() + g], 1u);
+    }
+}
+
+@compute @workgroup_size(64)
+fn tref_clear(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let g = gid.x;
+    if (g <= n_tris()) {
+        sstore(s_tref_n() + g, 0u);
+    }
+    if (g < n_tris()) {
+        sstore(s_tref_c() + g, 0u);
+    }
+}
+
+@compute @workgroup_size(64)
+fn tref_count(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if (gid.x < atomicLoad(&control[C_NWPAIRS])) {
+        tref_visit(gid.x, false);
+    }
+}
+
+@compute @workgroup_size(256)
+fn tref_scan(@builtin(local_invocation_index) t: u32) {
+    scan_region(s_tref_n(), n_tris(), t);
+}
+
+@compute @workgroup_size(64)
+fn tref_fill(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if (gid.x < atomicLoad(&control[C_NWPAIRS])) {
+        tref_visit(gid.x, true);
+    }
+}
+
+// Per triangle: its references sorted (list order), so the sums run in the CPU's order.
+@compute @workgroup_size(64)
+fn tref_sort(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let g = gid.x;
+    if (g >= n_tris()) {
+        return;
+    }
+    let lo = sload(s_tref_n() + g);
+    sort_scratch(s_tref() + lo, sload(s_tref_n() + g + 1u) - lo);
 }
