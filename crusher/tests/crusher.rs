@@ -1,10 +1,12 @@
 //! The crusher end to end at library level: settings from the motion, the trigger's
 //! momentum, the feeder's rate and sector, determinism and resume, the paper scenarios,
-//! and bad input.
+//! bad input, and the same run on the GPU backend.
 
 use glam::DVec3;
 use krossa_crusher::{AngularDistribution, Crusher, CrusherScenario, MANTLE};
-use krossa_dem::{CpuBackend, DemError, RunDriver, RunSink, Schedule, WallLoad, World};
+use krossa_dem::{
+    Backend, CpuBackend, DemError, GpuBackend, RunDriver, RunSink, Schedule, WallLoad, World,
+};
 use std::f64::consts::TAU;
 use std::path::Path;
 
@@ -160,6 +162,11 @@ fn feed_scenario(duration: f64) -> String {
 }
 
 fn run(text: &str, threads: usize, resume: Option<&[u8]>) -> (Recorder, World) {
+    run_on(text, &mut CpuBackend::new(threads).unwrap(), resume)
+}
+
+/// [`run`] on `backend`.
+fn run_on(text: &str, backend: &mut dyn Backend, resume: Option<&[u8]>) -> (Recorder, World) {
     let s = CrusherScenario::from_toml(text).unwrap();
     let mut c = Crusher::new(s.resolve(Path::new(".")).unwrap()).unwrap();
     let mut world = c.build_world().unwrap();
@@ -178,9 +185,8 @@ fn run(text: &str, threads: usize, resume: Option<&[u8]>) -> (Recorder, World) {
         crusher: Some(c),
         ..Default::default()
     };
-    let mut cpu = CpuBackend::new(threads).unwrap();
     RunDriver::new(sch)
-        .run(&mut cpu, &mut world, &mut rec)
+        .run(backend, &mut world, &mut rec)
         .unwrap();
     (rec, world)
 }
@@ -229,6 +235,86 @@ fn feeder_rate_sector_determinism_and_resume() {
         a.checkpoints.last().unwrap().1,
         r.checkpoints.last().unwrap().1
     );
+}
+
+/// The crusher on the GPU backend, against the CPU: the demo fed at 30 kg/s and 6 m/s
+/// (rigid rocks in the hopper and on the mantle head), run on the CPU to 0.46 s, then on
+/// each backend from that checkpoint to 0.49 s (15,000 steps of 2e-6 s): the first rock
+/// falls below the trigger in that interval and becomes 42 bonded elements (the world
+/// changes between advances: the device uploads it afresh), which fall between mantle
+/// and concave. Every 500 Hz sample the same bodies, elements, rigid rocks and broken
+/// springs, the mantle force and moment and the chamber's power, hold-up and masses
+/// within 1e-9 of their largest over the run (the mantle carries the rocks on its head:
+/// up to 3.2 kN). Measured on lavapipe: largest difference 1.0e-12 of the column's
+/// largest, in the mantle's moment about its axis (a sum of near-cancelling terms).
+#[test]
+fn the_crusher_runs_the_same_on_the_gpu() {
+    let mut gpu = match GpuBackend::new() {
+        Ok(g) => g,
+        Err(e @ DemError::GpuUnavailable(_)) => {
+            if std::env::var("KROSSA_REQUIRE_GPU").is_ok_and(|v| v == "1") {
+                panic!("KROSSA_REQUIRE_GPU=1: a GPU adapter with SHADER_F64 must exist: {e}");
+            }
+            eprintln!("skipped: no GPU adapter ({e})");
+            return;
+        }
+        Err(e) => panic!("the GPU backend failed on an adapter that exists: {e}"),
+    };
+    let mut s = CrusherScenario::from_toml(DEMO).unwrap();
+    s.duration_s = 0.49;
+    s.feed.mass_rate_kg_s = 30.0;
+    s.feed.speed_m_s = 6.0;
+    s.output.checkpoint_interval_s = Some(0.46);
+    let text = toml::to_string(&s).unwrap();
+    let (cpu, world_cpu) = run(&text, 2, None);
+    let (t_mid, mid) = cpu.checkpoints.first().unwrap().clone();
+    assert!((t_mid - 0.46).abs() < 1e-9, "{t_mid}");
+    let (on_gpu, world_gpu) = run_on(&text, &mut gpu, Some(&mid));
+    let tail = &cpu.rows[cpu.rows.len() - on_gpu.rows.len()..];
+    assert_eq!(on_gpu.rows.len(), 15, "samples from 0.46 to 0.49 s");
+    // Numbers of a row: the mantle load's six components, then the chamber sample's.
+    let numbers = |row: &str| -> Vec<f64> {
+        row.replace("DVec3", "")
+            .split(|c: char| !(c.is_ascii_digit() || "+-.eE".contains(c)))
+            .filter_map(|w| w.parse::<f64>().ok())
+            .collect()
+    };
+    let (a, b): (Vec<_>, Vec<_>) = (
+        tail.iter().map(|r| numbers(r)).collect(),
+        on_gpu.rows.iter().map(|r| numbers(r)).collect(),
+    );
+    let columns = a[0].len();
+    let (mut worst, mut worst_at) = (0.0f64, 0);
+    for k in 0..columns {
+        let scale = a.iter().map(|r| r[k].abs()).fold(1e-300, f64::max);
+        for (ra, rb) in a.iter().zip(&b) {
+            assert_eq!(ra.len(), rb.len(), "{ra:?} vs {rb:?}");
+            let d = (ra[k] - rb[k]).abs() / scale;
+            if d > worst {
+                (worst, worst_at) = (d, k);
+            }
+        }
+    }
+    let last = tail.last().unwrap();
+    let peak_force = a
+        .iter()
+        .map(|r| r[..3].iter().map(|x| x * x).sum::<f64>().sqrt())
+        .fold(0.0, f64::max);
+    eprintln!("largest mantle force {peak_force:.1} N");
+    assert!(peak_force > 100.0, "rocks on the mantle: {peak_force} N");
+    eprintln!(
+        "crusher on the GPU: {columns} columns, largest difference {worst:.2e} of the \
+         column's largest (column {worst_at}); last sample {last}"
+    );
+    assert!(worst <= 1e-9, "{worst:e}");
+    // The chamber sample's `elements` (`ChamberSample::HEADER`'s 8th, after the load's 6):
+    // none at the first sample, a rock's worth at the last.
+    let elements: Vec<f64> = b.iter().map(|r| r[13]).collect();
+    assert!(
+        elements[0] == 0.0 && elements[14] >= 40.0,
+        "a rock becomes elements on the device: {elements:?}"
+    );
+    assert_eq!(world_cpu.bodies().len(), world_gpu.bodies().len());
 }
 
 /// The paper's scenarios (Tables 1-3) resolve to the paper's set-up and run 1,000

@@ -1173,8 +1173,7 @@ fn squeezed_disc(gpu: &mut GpuBackend, steps: u64, every: u64) -> (Vec<[f64; 2]>
 /// the peak the disc breaks up: a break is a threshold event, so round-off could move a
 /// break by a step and the fragments' histories part; after the peak only the count of
 /// broken faces is compared (within 10 %). Measured on lavapipe: the samples up to the
-/// peak (3073 N) within 4e-9 of it, the peak equal to 1e-12, all 296 faces broken on both
-/// in the same order.
+/// peak (2646.5 N) within 6.1e-11 of it, 142 faces broken on both, all in the same order.
 #[test]
 fn a_squeezed_bonded_disc_matches_the_cpu() {
     let Some(mut gpu) = gpu() else { return };
@@ -1210,7 +1209,7 @@ fn a_squeezed_bonded_disc_matches_the_cpu() {
         (peak_gpu - peak).abs() <= 0.01 * peak,
         "{peak} vs {peak_gpu}"
     );
-    assert!(first >= 20, "bonds break: {} / {}", bc.len(), bg.len());
+    assert!(first == 100, "bonds break: {} / {}", bc.len(), bg.len());
     assert_eq!(bc[..first], bg[..first]);
     let (nc, ng) = (bc.len() as f64, bg.len() as f64);
     assert!((nc - ng).abs() <= 0.1 * nc, "{nc} vs {ng}");
