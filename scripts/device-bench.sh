@@ -8,12 +8,15 @@
 # KROSSA_LARGE_BONDED=n sets the large bed's rocks per side (default 80: 1,024,000 elements).
 #
 # 1. builds krossa (release);
-# 2. runs the GPU parity tests (dem/tests/gpu.rs) with KROSSA_REQUIRE_GPU=1, so a
-#    machine without an adapter fails instead of skipping;
+# 2. runs the GPU parity tests (dem/tests/gpu.rs, validation/tests/brazilian_gpu.rs and
+#    crusher/tests/crusher.rs, whose CPU-only tests run too) with KROSSA_REQUIRE_GPU=1, so
+#    a machine without an adapter fails instead of skipping;
 # 3. `krossa bench --backend gpu` on the standard beds (tetrahedra and icosahedra in their
-#    boxes: contacts and walls on the device) and the bonded-pairs beds at 2,000 and
-#    1,024,000 elements; then `krossa bench --backend cpu` on the same bonded beds for
-#    the comparison on the same machine; then `--scaling` on both backends: time per step
+#    boxes: contacts and walls on the device; the rock bed: 140 bonded rocks of 123
+#    elements, the paper's full-feed chamber's 17,220) and the bonded-pairs beds at 2,000
+#    and 1,024,000 elements, each with its kernel times; then `krossa bench --backend cpu`
+#    on the rock bed and the same bonded beds for the comparison on the same machine;
+#    then `--scaling` on both backends: time per step
 #    of the bonded-pairs bed at about 1e3, 1e4, 1e5 and 1e6 elements (the per-step
 #    overhead is its floor at small counts);
 # 4. writes the adapter, the parity results and every figure into OUT.json.
@@ -31,23 +34,25 @@ dir=$([ "$profile" = dev ] && echo debug || echo "$profile")
 bin="${CARGO_TARGET_DIR:-target}/$dir/krossa"
 echo "== build ($profile)" >&2
 cargo build --profile "$profile" --locked -p krossa-cli >&2
-cargo test --profile "$profile" --locked -p krossa-dem --test gpu --no-run >&2
+parity_tests=(-p krossa-dem --test gpu -p krossa-validation --test brazilian_gpu
+              -p krossa-crusher --test crusher)
+cargo test --profile "$profile" --locked "${parity_tests[@]}" --no-run >&2
 
-echo "== parity tests (KROSSA_REQUIRE_GPU=1)" >&2
+echo "== parity tests (KROSSA_REQUIRE_GPU=1): dem, the Brazilian disc, the crusher" >&2
 parity_rc=0
-KROSSA_REQUIRE_GPU=1 cargo test --profile "$profile" --locked -p krossa-dem --test gpu -- --nocapture \
+KROSSA_REQUIRE_GPU=1 cargo test --profile "$profile" --locked "${parity_tests[@]}" -- --nocapture \
   >"$log/parity.txt" 2>&1 || parity_rc=$?
 cat "$log/parity.txt" >&2
 
 echo "== bench --backend gpu" >&2
 "$bin" bench --backend gpu --bonded 10 --steps 20 >"$log/gpu-small.txt"
-"$bin" bench --backend gpu --bonded "$large" --steps 20 >"$log/gpu-large.txt"
+"$bin" bench --backend gpu --rocks 0 --bonded "$large" --steps 20 >"$log/gpu-large.txt"
 echo "== bench --backend cpu (bonded beds only, all cores)" >&2
 "$bin" bench --backend cpu --threads 0 --cubes 1 --hulls 1 --bonded 10 --steps 20 >"$log/cpu-small.txt"
-"$bin" bench --backend cpu --threads 0 --cubes 1 --hulls 1 --bonded "$large" --steps 2 >"$log/cpu-large.txt"
+"$bin" bench --backend cpu --threads 0 --cubes 1 --hulls 1 --rocks 0 --bonded "$large" --steps 2 >"$log/cpu-large.txt"
 echo "== bench --scaling (time per step from 1e3 to 1e6 elements, both backends)" >&2
-"$bin" bench --backend gpu --scaling --cubes 1 --hulls 1 --bonded 0 --steps 20 >"$log/gpu-scaling.txt"
-"$bin" bench --backend cpu --scaling --threads 0 --cubes 1 --hulls 1 --bonded 0 --steps 20 >"$log/cpu-scaling.txt"
+"$bin" bench --backend gpu --scaling --cubes 1 --hulls 1 --rocks 0 --bonded 0 --steps 20 >"$log/gpu-scaling.txt"
+"$bin" bench --backend cpu --scaling --threads 0 --cubes 1 --hulls 1 --rocks 0 --bonded 0 --steps 20 >"$log/cpu-scaling.txt"
 cat "$log"/gpu-*.txt "$log"/cpu-*.txt >&2
 
 python3 - "$log" "$out" "$parity_rc" "$start" <<'EOF'
@@ -56,6 +61,13 @@ log, out, parity_rc, start = pathlib.Path(sys.argv[1]), sys.argv[2], int(sys.arg
 def beds(name):
     rows = []
     for line in (log / name).read_text().splitlines():
+        if "ms per dispatch:" in line and rows:
+            # The kernel times of the bed on the line before.
+            rows[-1]["ms_per_dispatch"] = {
+                k: float(v)
+                for k, v in re.findall(r"(\w+) ([\d.]+)", line.split("ms per dispatch:")[1])
+            }
+            continue
         m = re.match(r"(\S.*?bed)\s+(gpu|threads \d+)\s+bodies\s+(\d+)\s+(.*)", line)
         if not m:
             continue
@@ -67,14 +79,9 @@ def beds(name):
         if rest.startswith("refused:"):
             row["refused"] = rest[len("refused: "):]
         rows.append(row)
-    kernels = {}
-    for line in (log / name).read_text().splitlines():
-        if "ms per dispatch:" in line:
-            for k, v in re.findall(r"(\w+) ([\d.]+)", line.split("ms per dispatch:")[1]):
-                kernels[k] = float(v)
     adapter = next((l.split(": ", 1)[1] for l in (log / name).read_text().splitlines()
                     if l.startswith("GPU adapter:")), None)
-    return {"adapter": adapter, "beds": rows, "ms_per_dispatch": kernels}
+    return {"adapter": adapter, "beds": rows}
 def scaling(name):
     rows = []
     for line in (log / name).read_text().splitlines():
@@ -92,7 +99,9 @@ result = {
         "passed": parity_rc == 0,
         "tests": re.findall(r"test (\w+) \.\.\. (ok|FAILED)", parity),
         "measured": [l for l in parity.splitlines()
-                     if l.startswith(("step ", "drift", "rebuilds:", "refused at")) or "contacts (" in l],
+                     if l.startswith(("step ", "drift", "rebuilds:", "refused at", "squeezed disc",
+                                      "two plates", "crusher on the GPU", "largest mantle"))
+                     or "contacts (" in l],
     },
     "gpu_small": beds("gpu-small.txt"),
     "gpu_large": beds("gpu-large.txt"),

@@ -246,6 +246,125 @@ pub fn bonded_pairs_bed(n: usize) -> Result<World, DemError> {
     Ok(world)
 }
 
+/// Rocks of the paper's full-feed chamber (Table 2: 17,220 elements = 140 × 123).
+pub const PAPER_CHAMBER_ROCKS: usize = 140;
+
+/// A chamber-sized bed of bonded rocks, like the paper's full-feed chamber in what the
+/// step does (not in its geometry): `rocks` generated rocks (sieve size 0.1 m, four
+/// shapes turned at random, each meshed to `elements` tetrahedra, Table 1's n_b = 123;
+/// r = 0.5 mm and Table 1's bond law, as the paper) on a lattice of 7 × 5 columns,
+/// their dilated bounding spheres 1 mm apart, in a closed box whose floor and sides are
+/// 1 mm from the nearest sphere; under gravity and falling at 0.5 m/s, each rock turning
+/// at 5 rad/s (the bonds vibrate); dt = dt_c of the bonds and contacts. The element
+/// pairs across neighbouring rocks' facing surfaces are candidates (within the skin) and
+/// go through the narrow phase every step, though the rocks start apart: a packed
+/// chamber's contacts would make its step dearer. At `rocks` = [`PAPER_CHAMBER_ROCKS`]
+/// and 123 elements: about 17,220 elements (the mesher meets a count within ±10 %).
+///
+/// # Errors
+/// A shape the mesher cannot bring to `elements` (each of the four shapes is drawn from
+/// up to 8 seeds), construction errors.
+pub fn rock_bed(rocks: usize, elements: usize) -> Result<World, DemError> {
+    use krossa_geometry::{MeshOptions, RockShape, generate_rock, mesh_convex_to_count};
+    let r = 5e-4;
+    let shape = RockShape {
+        sieve_size_m: 0.1,
+        ..RockShape::default()
+    };
+    // Four template rocks, each centred on its vertex centroid.
+    let mut templates = Vec::with_capacity(4);
+    let mut seed = 0u64;
+    while templates.len() < 4 {
+        if seed >= 32 {
+            return Err(DemError::InvalidConfig(format!(
+                "rock bed: no rock of {elements} elements could be meshed from 32 seeds"
+            )));
+        }
+        seed += 1;
+        let Ok(hull) = generate_rock(&shape, seed) else {
+            continue;
+        };
+        let options = MeshOptions {
+            seed,
+            min_inradius_m: r,
+            ..MeshOptions::default()
+        };
+        let Ok(counted) = mesh_convex_to_count(&hull, elements, &options) else {
+            continue;
+        };
+        let nodes: Vec<DVec3> = counted
+            .mesh
+            .nodes
+            .iter()
+            .map(|p| DVec3::from_array(*p))
+            .collect();
+        let c = nodes.iter().copied().sum::<DVec3>() / nodes.len() as f64;
+        let radius = nodes.iter().map(|p| (*p - c).length()).fold(0.0, f64::max);
+        templates.push((
+            nodes.iter().map(|p| *p - c).collect::<Vec<_>>(),
+            counted.mesh.tets,
+            radius,
+        ));
+    }
+    let reach = templates.iter().map(|t| t.2).fold(0.0, f64::max) + r;
+    let pitch = 2.0 * reach + 1e-3;
+    let (nx, ny) = (7usize, 5usize);
+    let layers = rocks.div_ceil(nx * ny).max(1);
+    let law = krossa_fracture::BondMaterial::paper_table1().spring_law(r)?;
+    let mut cfg = bench_config(1e-9);
+    cfg.gravity_m_s2 = DVec3::new(0.0, 0.0, -9.81);
+    cfg.allow_unstable_time_step = true;
+    let gap = 1e-3;
+    let walls = vec![
+        WallSpec::Box {
+            name: "box".into(),
+            min_m: DVec3::ZERO,
+            max_m: DVec3::new(nx as f64, ny as f64, layers as f64) * pitch + DVec3::splat(gap),
+            open_top: false,
+            motion: WallMotion::Fixed,
+            wear_coefficient_per_pa: 0.0,
+        }
+        .build()?,
+    ];
+    // All rocks as one mesh (their node sets are disjoint, so only each rock's own faces
+    // are bonded) added in one call, then each rock's rigid motion set element by element.
+    let mut mesh = krossa_geometry::TetMesh {
+        nodes: Vec::new(),
+        tets: Vec::new(),
+    };
+    let mut motions = Vec::with_capacity(rocks);
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    for k in 0..rocks {
+        let (i, j, l) = (k % nx, k / nx % ny, k / (nx * ny));
+        let centre = DVec3::splat(gap + reach) + DVec3::new(i as f64, j as f64, l as f64) * pitch;
+        let (nodes, tets, _) = &templates[k % templates.len()];
+        let (_, q) = stretch_and_turn(&mut rng);
+        let base = mesh.nodes.len() as u32;
+        mesh.nodes
+            .extend(nodes.iter().map(|p| (q * *p + centre).to_array()));
+        mesh.tets.extend(tets.iter().map(|t| t.map(|v| v + base)));
+        let spin = DVec3::new(rng.random(), rng.random(), rng.random()) - 0.5;
+        motions.push((tets.len(), centre, 5.0 * spin.normalize_or(DVec3::Z)));
+    }
+    let mut world = World::new(cfg, walls, vec![])?;
+    world.add_bonded_rock(&mesh, r, 2700.0, &law, DVec3::ZERO, DVec3::ZERO)?;
+    let mut e = 0;
+    for (n, centre, omega) in motions {
+        for _ in 0..n {
+            let x = world.bodies().position[e];
+            world.set_velocity(
+                e,
+                DVec3::new(0.0, 0.0, -0.5) + omega.cross(x - centre),
+                omega,
+            );
+            e += 1;
+        }
+    }
+    world.config.time_step_s = world.stable_time_step().unwrap_or(1e-8);
+    world.config.allow_unstable_time_step = false;
+    Ok(world)
+}
+
 /// Throughput of `steps` steps of `world` on `backend`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Throughput {
@@ -356,4 +475,33 @@ pub fn colliding_bodies() -> Result<World, DemError> {
         bodies.push(tet);
     }
     stable(bench_config(1e-7), &[], &bodies)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Backend;
+
+    /// The rock bed at the paper's 140 rocks of 123 elements has the full-feed chamber's
+    /// 17,220 elements within the mesher's ±10 % in 140 bonded fragments (no bond across
+    /// rocks), its rocks start apart (no contact after two steps) but near (element pairs
+    /// across rocks are candidates, so the narrow phase runs).
+    #[test]
+    fn the_rock_bed_has_the_paper_chamber_elements() {
+        let mut w = rock_bed(PAPER_CHAMBER_ROCKS, 123).unwrap();
+        let n = w.bodies().len();
+        assert!(
+            (n as f64 - 17_220.0).abs() <= 0.1 * 17_220.0,
+            "{n} elements"
+        );
+        let mut fragments = w.fragment_ids().unwrap();
+        fragments.sort_unstable();
+        fragments.dedup();
+        assert_eq!(fragments.len(), PAPER_CHAMBER_ROCKS);
+        let mut cpu = crate::CpuBackend::new(0).unwrap();
+        cpu.advance(&mut w, 2).unwrap();
+        assert_eq!(w.contact_counts(), (0, 0));
+        let candidates = w.state().pairs.pairs.len();
+        assert!(candidates > n, "{candidates} candidate pairs");
+    }
 }

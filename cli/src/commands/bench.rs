@@ -1,7 +1,8 @@
 //! `krossa bench`: element-steps per second of a backend on the benchmark beds (a dense
 //! bed of loose tetrahedral elements, a bed of rigid icosahedral hulls, a bed of bonded
-//! two-tetrahedron rocks) for each requested thread count, with the time per phase of the
-//! step; `--backend gpu`: the GPU backend on the same beds and its per-kernel times.
+//! two-tetrahedron rocks, a chamber-sized bed of 140 bonded rocks of 123 elements) for
+//! each requested thread count, with the time per phase of the step; `--backend gpu`:
+//! the GPU backend on the same beds and its per-kernel times.
 
 use anyhow::Result;
 use krossa_dem::{Backend, BackendKind, CpuBackend, World, scenes};
@@ -28,6 +29,14 @@ pub struct BenchArgs {
     /// Rocks per side of the bonded-pairs bed (2 n³ elements; 0: none; 80 → 1,024,000).
     #[arg(long, default_value_t = 10)]
     pub bonded: usize,
+    /// Rocks of the chamber-sized bed of bonded rocks (`scenes::rock_bed`: 140 rocks of
+    /// `--rock-elements` tetrahedra, the paper's full-feed chamber's 17,220 elements; 0:
+    /// none).
+    #[arg(long, default_value_t = scenes::PAPER_CHAMBER_ROCKS)]
+    pub rocks: usize,
+    /// Elements per rock of the rock bed (Table 1's n_b = 123).
+    #[arg(long, default_value_t = 123)]
+    pub rock_elements: usize,
     /// The backend to measure, `cpu` or `gpu` (`--threads` applies to the CPU only).
     #[arg(long, default_value = "cpu")]
     pub backend: BackendKind,
@@ -138,6 +147,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             let t = fastest(&mut bed, &mut cpu, 50 * args.steps, args.repeat)?;
             report("bonded pairs bed", cpu.threads(), &bed, &t);
         }
+        if args.rocks > 0 {
+            let mut bed = scenes::rock_bed(args.rocks, args.rock_elements)?;
+            scenes::measure(&mut bed, &mut cpu, 2)?;
+            let t = fastest(&mut bed, &mut cpu, args.steps, args.repeat)?;
+            report("rock bed", cpu.threads(), &bed, &t);
+        }
         if args.scaling {
             let label = format!("cpu, {} threads", cpu.threads());
             scaling(args, &label, &mut cpu)?;
@@ -175,10 +190,19 @@ fn run_gpu(args: &BenchArgs) -> Result<()> {
     let mut tetrahedra = scenes::tetrahedra_bed(args.cubes, 0.01)?;
     let mut icosahedra = scenes::hull_bed(args.hulls, 0.03, 1)?;
     scenes::settle(&mut icosahedra, &mut CpuBackend::new(0)?, 0.1)?;
-    for (name, bed, steps) in [
+    let mut rocks = if args.rocks > 0 {
+        Some(scenes::rock_bed(args.rocks, args.rock_elements)?)
+    } else {
+        None
+    };
+    let mut beds = vec![
         ("tetrahedra bed", &mut tetrahedra, args.steps),
         ("icosahedra bed", &mut icosahedra, 50 * args.steps),
-    ] {
+    ];
+    if let Some(bed) = rocks.as_mut() {
+        beds.push(("rock bed", bed, args.steps));
+    }
+    for (name, bed, steps) in beds {
         scenes::measure(bed, &mut gpu, 2)?;
         let t = fastest(bed, &mut gpu, steps, args.repeat)?;
         println!(
