@@ -181,6 +181,21 @@ fn chain_shows_the_eccentric_frequency_for_one_sided_feed_only() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A bench bed past 4,096,000 elements is refused before anything is built, naming the
+/// flag (a mistyped size would otherwise take all memory).
+#[test]
+fn bench_refuses_an_absurd_bed() {
+    for (args, flag) in [
+        (vec!["bench", "--bonded", "1000"], "--bonded 1000"),
+        (vec!["bench", "--rocks", "100000"], "--rocks 100000"),
+        (vec!["bench", "--cubes", "99999999"], "--cubes 99999999"),
+    ] {
+        let o = krossa(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(flag), "{args:?}: {err}");
+    }
+}
+
 /// Each bad input fails with a message naming the file and place, and leaves
 /// the output directory exactly as it was.
 #[test]

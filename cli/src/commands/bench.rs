@@ -126,8 +126,36 @@ fn report(name: &str, threads: usize, world: &World, t: &scenes::Throughput) {
     );
 }
 
+/// Most elements a bench bed may have (4× the 1,024,000-element bed): a bound on the
+/// memory and time a mistyped size would take.
+const MAX_BED_ELEMENTS: u128 = 4_096_000;
+
+/// Refuses a bed size over [`MAX_BED_ELEMENTS`], naming the flag.
+fn check_sizes(args: &BenchArgs) -> Result<()> {
+    let cube = |n: usize| (n as u128).pow(3);
+    for (flag, value, elements) in [
+        ("--cubes", args.cubes, 6 * cube(args.cubes)),
+        ("--hulls", args.hulls, cube(args.hulls)),
+        ("--bonded", args.bonded, 2 * cube(args.bonded)),
+        (
+            "--rocks",
+            args.rocks,
+            args.rocks as u128 * args.rock_elements as u128,
+        ),
+    ] {
+        if elements > MAX_BED_ELEMENTS {
+            anyhow::bail!(
+                "{flag} {value}: a bed of {elements} elements; expected at most \
+                 {MAX_BED_ELEMENTS} (the 1,024,000-element bed is --bonded 80)"
+            );
+        }
+    }
+    Ok(())
+}
+
 /// Runs `krossa bench`.
 pub fn run(args: &BenchArgs) -> Result<()> {
+    check_sizes(args)?;
     if args.backend == BackendKind::Gpu {
         return run_gpu(args);
     }
