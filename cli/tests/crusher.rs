@@ -41,6 +41,40 @@ fn run_ok(args: &[&str]) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
+/// A run whose step is past twice the stable estimate, allowed by
+/// `dem.allow_unstable_time_step` (the paper scenario: 5e-7 s against 1.1e-8 s), warns on
+/// stderr naming the key and the factor; the demo (2e-6 s against 1.18e-6 s) does not.
+#[test]
+fn a_step_past_the_stable_one_is_warned_of() {
+    let dir = scratch("warn");
+    let paper = include_str!("../../crusher/scenarios/paper-half-feed.toml");
+    for (name, text, warned) in [("paper", paper, true), ("demo", DEMO, false)] {
+        let mut s = krossa_crusher::CrusherScenario::from_toml(text).unwrap();
+        s.duration_s = 3.0 / s.output.sample_rate_hz;
+        s.output.checkpoint_interval_s = None;
+        s.output.vtk_interval_s = None;
+        let path = dir.join(format!("{name}.toml"));
+        std::fs::write(&path, toml::to_string(&s).unwrap()).unwrap();
+        let out = dir.join(name);
+        let o = krossa()
+            .args(["crusher", "run", path.to_str().unwrap(), "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{name}: {err}");
+        let warning = err.lines().find(|l| l.starts_with("warning:"));
+        assert_eq!(warning.is_some(), warned, "{name}: {err}");
+        if let Some(w) = warning {
+            assert!(
+                w.contains("dem.time_step_s") && w.contains("× the stable step"),
+                "{w}"
+            );
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn info_run_resume_and_shaft() {
     let dir = scratch("run");

@@ -15,6 +15,10 @@
 //! throughput, hold-up, the product size distribution and the liner wear profile
 //! ([`machine`]).
 //!
+//! A time step the engine's (conservative) estimate does not cover runs only with
+//! `dem.allow_unstable_time_step`, and then the crusher measures it: its first rock's
+//! elements alone, unloaded, at that step ([`FreeRockTrial`], in [`CrusherInfo`]).
+//!
 //! Nothing crusher-specific lives in `dem`: the crusher drives the world through the
 //! run driver's [`krossa_dem::RunSink::interact`] hook at sample instants.
 //!
@@ -39,4 +43,4 @@ pub use feeder::{AngularDistribution, FeedRock, FeedSize, FeedSpec};
 pub use machine::{
     CONCAVE, ChamberSample, Crusher, CrusherState, MANTLE, Piece, RigidRock, WearBin,
 };
-pub use scenario::{CrusherInfo, CrusherScenario, Resolved};
+pub use scenario::{CrusherInfo, CrusherScenario, FreeRockTrial, Resolved};

@@ -31,7 +31,7 @@ use serde::{Deserialize, Serialize};
 use crate::chamber::{liner_wall_mesh, revolve, spider_mesh};
 use crate::error::{CrusherError, Result, bad_key};
 use crate::feeder::FeedRock;
-use crate::scenario::{CrusherInfo, Resolved};
+use crate::scenario::{CrusherInfo, FreeRockTrial, Resolved};
 
 /// Index of the mantle among the world's walls.
 pub const MANTLE: usize = 0;
@@ -251,6 +251,7 @@ impl Crusher {
                 feed_z_m: 0.0,
                 time_step_s: s.dem.time_step_s,
                 stable_time_step_s: f64::NAN,
+                free_rock_trial: None,
                 duration_s: s.duration_s,
                 feed_rate_kg_s: s.feed.mass_rate_kg_s,
                 sample_rate_hz: s.output.sample_rate_hz,
@@ -354,7 +355,37 @@ impl Crusher {
                 ),
             ));
         }
+        if s.dem.time_step_s > 2.0 * dt_c {
+            self.info.free_rock_trial = Some(self.free_rock_trial()?);
+        }
         Ok(())
+    }
+
+    /// [`FreeRockTrial`] of the first rock at the scenario's step.
+    fn free_rock_trial(&mut self) -> Result<FreeRockTrial> {
+        let rock = self.rock(0)?;
+        let s = &self.resolved.scenario;
+        let cfg = DemConfig {
+            gravity_m_s2: DVec3::ZERO,
+            allow_unstable_time_step: true,
+            ..s.dem.clone()
+        };
+        let mut w = self.with_elements(&rock, cfg, Vec::new(), DVec3::new(4.0, -7.0, 11.0))?;
+        let mut cpu = krossa_dem::CpuBackend::new(1)?;
+        let steps = FreeRockTrial::STEPS;
+        let non_finite = match krossa_dem::Backend::advance(&mut cpu, &mut w, steps) {
+            Ok(()) => false,
+            Err(krossa_dem::DemError::NonFinite { .. }) => true,
+            Err(e) => return Err(e.into()),
+        };
+        let totals = w.bonds().map(|b| b.totals()).unwrap_or_default();
+        Ok(FreeRockTrial {
+            steps,
+            seconds: steps as f64 * s.dem.time_step_s,
+            onsets: totals.onsets,
+            broken_faces: totals.broken_faces,
+            non_finite,
+        })
     }
 
     /// The stable step of rock k's bonded elements and of the rigid rock.
@@ -368,16 +399,30 @@ impl Crusher {
         // The rigid rock too (its contact stiffness against the heaviest bodies), a metre
         // away from its elements.
         let (rigid, _) = self.placed(&rock, DVec3::new(1.0, 0.0, 0.0), DQuat::IDENTITY)?;
-        let mut w = World::new(cfg, Vec::new(), vec![rigid])?;
+        let w = self.with_elements(&rock, cfg, vec![rigid], DVec3::ZERO)?;
+        Ok(w.stable_time_step().unwrap_or(f64::INFINITY))
+    }
+
+    /// A world of `cfg` with `bodies`, then `rock`'s bonded elements at rest but for a
+    /// rigid turn at `omega` (rad/s), bonded by the scenario's law.
+    fn with_elements(
+        &self,
+        rock: &FeedRock,
+        cfg: DemConfig,
+        bodies: Vec<BodyInit>,
+        omega: DVec3,
+    ) -> Result<World> {
+        let s = &self.resolved.scenario;
+        let mut w = World::new(cfg, Vec::new(), bodies)?;
         w.add_bonded_rock(
             &rock.mesh,
             s.rock.dilation_radius_m,
             s.rock.density_kg_m3,
             &self.law,
             DVec3::ZERO,
-            DVec3::ZERO,
+            omega,
         )?;
-        Ok(w.stable_time_step().unwrap_or(f64::INFINITY))
+        Ok(w)
     }
 
     /// The walls: mantle (precessing about the pivot), concave, the feed hopper with its

@@ -227,6 +227,35 @@ pub struct CrusherScenario {
     pub output: CrusherOutput,
 }
 
+/// The first rock's bonded elements alone (no gravity, no walls), spinning at
+/// (4, −7, 11) rad/s, stepped [`FreeRockTrial::STEPS`] steps at the scenario's step: a
+/// stable step leaves every bond intact (no load acts), an unstable one lets the fastest
+/// modes grow until bonds reach onset and break.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct FreeRockTrial {
+    /// Steps taken.
+    pub steps: u64,
+    /// Simulated time (s).
+    pub seconds: f64,
+    /// Bond onsets (none is the stable answer).
+    pub onsets: u64,
+    /// Broken faces.
+    pub broken_faces: u64,
+    /// The elements' state went non-finite (the run's guard would stop there).
+    pub non_finite: bool,
+}
+
+impl FreeRockTrial {
+    /// Steps of the trial: at the paper's 5e-7 s (47 × its estimate) its 123-element rocks
+    /// break 14–29 faces in 10,000 steps (5 ms); at 1e-7 s none.
+    pub const STEPS: u64 = 20_000;
+
+    /// Whether the rock broke or blew up on its own.
+    pub fn unstable(&self) -> bool {
+        self.onsets > 0 || self.non_finite
+    }
+}
+
 /// The resolved set-up: what `krossa crusher info` prints.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct CrusherInfo {
@@ -263,6 +292,10 @@ pub struct CrusherInfo {
     /// Stable step estimate of one rock's bonded elements (s): the run refuses a time
     /// step above twice it.
     pub stable_time_step_s: f64,
+    /// Where `dem.allow_unstable_time_step` lets a step above twice the estimate run: the
+    /// first rock's bonded elements alone, spinning, at that step (the estimate is
+    /// conservative; this measures). `None` where the step is within twice the estimate.
+    pub free_rock_trial: Option<FreeRockTrial>,
     /// Simulated time (s).
     pub duration_s: f64,
     /// Feed rate (kg/s).

@@ -276,6 +276,28 @@ pub fn run_scenario(
     backend: Option<BackendKind>,
 ) -> Result<CrusherSummary> {
     let (scenario, mut crusher) = load_text(text, scenario_path)?;
+    if let Some(trial) = crusher.info().free_rock_trial
+        && trial.unstable()
+    {
+        let (dt, dt_c) = (scenario.dem.time_step_s, crusher.info().stable_time_step_s);
+        eprintln!(
+            "warning: {}: dem.time_step_s = {dt:e} s ({:.0}× the stable step estimate \
+             {dt_c:e} s, allowed by dem.allow_unstable_time_step) is unstable for these \
+             rocks: the first rock's elements alone, spinning and unloaded, reached {} bond \
+             onsets and broke {} faces in {} steps{}. Breakage in this run is partly \
+             numerical; lower dem.time_step_s (`krossa crusher info` shows the trial)",
+            scenario_path.display(),
+            dt / dt_c,
+            trial.onsets,
+            trial.broken_faces,
+            trial.steps,
+            if trial.non_finite {
+                " and went non-finite"
+            } else {
+                ""
+            }
+        );
+    }
     let schedule = Schedule::new(
         scenario.dem.time_step_s,
         1.0 / scenario.output.sample_rate_hz,
