@@ -25,7 +25,7 @@
 //! settings are exact up to the facets' chord sag r (1 − cos π/n) (0.36 mm at r = 1.5 m,
 //! n = 144).
 //!
-//! **Invariant:** a [`Chamber`] that was built has liners that do not cross, a gap > 0
+//! **Invariant:** built [`Liners`] have liners that do not cross, a gap > 0
 //! everywhere along the mantle and the CSS and throw asked within
 //! [`SETTING_TOLERANCE_M`].
 
