@@ -25,8 +25,8 @@
 //! settings are exact up to the facets' chord sag r (1 − cos π/n) (0.36 mm at r = 1.5 m,
 //! n = 144).
 //!
-//! **Invariant:** built [`Liners`] have liners that do not cross, a gap > 0
-//! everywhere along the mantle and the CSS and throw asked within
+//! **Invariant:** built [`Liners`] do not cross, leave a gap > 0
+//! everywhere along the mantle and have the CSS and throw asked within
 //! [`SETTING_TOLERANCE_M`].
 
 use glam::{DQuat, DVec3};
