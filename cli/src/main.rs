@@ -31,7 +31,8 @@ enum Command {
     Crusher(commands::crusher::CrusherArgs),
     /// Run a DEM scenario (TOML): frames, wall-force series, checkpoints.
     Run(commands::run::RunArgs),
-    /// DEM throughput benchmark: element-steps/s for loose-element and rigid-hull beds.
+    /// DEM throughput benchmark: element-steps/s of either backend on loose-element,
+    /// rigid-hull, bonded-pair and chamber-sized rock beds.
     Bench(commands::bench::BenchArgs),
 }
 
