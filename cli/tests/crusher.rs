@@ -42,8 +42,11 @@ fn run_ok(args: &[&str]) -> String {
 }
 
 /// A run whose step is past twice the stable estimate, allowed by
-/// `dem.allow_unstable_time_step` (the paper scenario: 5e-7 s against 1.1e-8 s), warns on
-/// stderr naming the key and the factor; the demo (2e-6 s against 1.18e-6 s) does not.
+/// `dem.allow_unstable_time_step`, gets a free-rock trial at its step (`crusher info`:
+/// `free_rock_trial`, 20,000 steps). The paper scenario's 5e-7 s (47 × its estimate)
+/// breaks the unloaded rock: the run warns on stderr naming the key and the counts. The
+/// demo's 2e-6 s (3.7 × its estimate) leaves it intact: no warning. `summary.json`
+/// keeps the trial.
 #[test]
 fn a_step_past_the_stable_one_is_warned_of() {
     let dir = scratch("warn");
@@ -67,10 +70,27 @@ fn a_step_past_the_stable_one_is_warned_of() {
         assert_eq!(warning.is_some(), warned, "{name}: {err}");
         if let Some(w) = warning {
             assert!(
-                w.contains("dem.time_step_s") && w.contains("× the stable step"),
+                w.contains("dem.time_step_s") && w.contains("bond onsets"),
                 "{w}"
             );
         }
+        let info = krossa()
+            .args(["crusher", "info", path.to_str().unwrap()])
+            .output()
+            .unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+        let trial = &v["free_rock_trial"];
+        assert_eq!(trial["steps"], 20_000, "{name}: {trial}");
+        assert_eq!(
+            trial["onsets"].as_u64().unwrap() > 0,
+            warned,
+            "{name}: {trial}"
+        );
+        // The run's record keeps it.
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(&summary["free_rock_trial"], trial, "{name}");
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -231,7 +231,7 @@ pub struct CrusherScenario {
 /// (4, −7, 11) rad/s, stepped [`FreeRockTrial::STEPS`] steps at the scenario's step: a
 /// stable step leaves every bond intact (no load acts), an unstable one lets the fastest
 /// modes grow until bonds reach onset and break.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FreeRockTrial {
     /// Steps taken.
     pub steps: u64,

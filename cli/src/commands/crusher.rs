@@ -215,6 +215,10 @@ pub struct CrusherSummary {
     pub core_penetrations: u64,
     /// Stable step estimate at the end (s).
     pub stable_time_step_s: Option<f64>,
+    /// Where the step is past twice the scenario's estimate: the first rock alone at that
+    /// step ([`krossa_crusher::FreeRockTrial`]; onsets there mean numerical breakage).
+    #[serde(default)]
+    pub free_rock_trial: Option<krossa_crusher::FreeRockTrial>,
     /// Wall-clock seconds of this invocation.
     pub wall_seconds: f64,
 }
@@ -478,6 +482,7 @@ fn finish(
         damage_per_tonne: damage.map(|d| d / tonnes_per_year.max(1e-12)),
         core_penetrations: world.state().events.core_penetrations,
         stable_time_step_s: world.stable_time_step(),
+        free_rock_trial: info.free_rock_trial,
         wall_seconds: seconds,
     };
     let mut text = serde_json::to_string_pretty(&summary)?;
