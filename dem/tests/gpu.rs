@@ -1270,6 +1270,50 @@ fn precessing_and_translating_plates_match_the_cpu() {
     assert_every_wall_worn(&on_cpu);
 }
 
+/// The chamber-sized bench bed on the device (`scenes::rock_bed`: 140 bonded rocks of about
+/// 123 elements, 17,325 elements, 39,690 candidate pairs across the rocks, walls):
+/// 200 steps in two advances against the CPU: positions within 1e-12 m, velocities
+/// 1e-9 m/s, angular momentum 1e-9 of the largest, the same candidate pairs and bond
+/// totals, forces within 1e-6 of the largest (not `assert_bodies_match`'s 1e-7: the
+/// rocks fall free, so the largest force is the bonds' vibration, 2.4e-3 N; 1.5e-7 of it,
+/// 3.5e-10 N, is a spring opening of 3.5e-17 m at K_n A_i of order 1e7 N/m, below the
+/// round-off of a position at this bed's 1 m scale, 1.1e-16 m, where the device's FMA
+/// contraction rounds apart). What the bench times on a GPU is the CPU's step. Measured on
+/// lavapipe: positions bit-identical, velocities 1.2e-13 m/s, forces 1.5e-7 and 3.4e-8
+/// of the largest.
+#[test]
+fn the_rock_bed_matches_the_cpu() {
+    let Some(mut gpu) = gpu() else { return };
+    let start = krossa_dem::scenes::rock_bed(krossa_dem::scenes::PAPER_CHAMBER_ROCKS, 123).unwrap();
+    let mut cpu = CpuBackend::new(0).unwrap();
+    let (mut on_cpu, mut on_gpu) = (start.clone(), start);
+    for _ in 0..2 {
+        cpu.advance(&mut on_cpu, 100).unwrap();
+        gpu.advance(&mut on_gpu, 100).unwrap();
+        let d = body_differences(&on_cpu, &on_gpu);
+        let f_max = on_cpu
+            .bodies()
+            .force
+            .iter()
+            .map(|f| f.length())
+            .fold(0.0, f64::max);
+        eprintln!(
+            "rock bed: {} elements, {} candidate pairs, largest force {f_max:.3e} N, {d:?}",
+            on_cpu.bodies().len(),
+            on_cpu.state().pairs.pairs.len()
+        );
+        assert!(
+            d[0] < 1e-12 && d[1] < 1e-9 && d[2] < 1e-9 && d[4] < 1e-6,
+            "{d:?}"
+        );
+        assert_pairs_match(&on_cpu, &on_gpu);
+        assert_eq!(
+            on_cpu.bonds().unwrap().totals(),
+            on_gpu.bonds().unwrap().totals()
+        );
+    }
+}
+
 /// Every wall of `world` has wear work: every wall was touched, sliding.
 fn assert_every_wall_worn(world: &World) {
     let work: Vec<f64> = world
