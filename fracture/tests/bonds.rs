@@ -213,6 +213,43 @@ fn set_level_mode_one_work() {
     assert_eq!(sc.bonds.element_stiffness_n_m(), vec![0.0, 0.0]);
 }
 
+/// The compression of the closed-crack tests (Pa): 20 MPa across the face.
+const SQUEEZE_PA: f64 = 20e6;
+
+/// The two-tet face without damping, `closed_cracks` as given, b's position `x0` at rest,
+/// the face normal `n`, a tangent `t`, and the normal opening `u_n` of a
+/// [`SQUEEZE_PA`] compression; the tests shear it along `t` from there.
+struct Squeeze {
+    sc: Scene,
+    s: Soa,
+    x0: DVec3,
+    n: DVec3,
+    t: DVec3,
+    u_n: f64,
+}
+
+fn squeeze(closed_cracks: bool) -> Squeeze {
+    let sc = scene(
+        &two_tets(),
+        law(|m| {
+            m.damping_beta_s = 0.0;
+            m.closed_cracks = closed_cracks;
+        }),
+    );
+    let u_n = -SQUEEZE_PA / sc.bonds.law().k_n_pa_m;
+    let s = soa(&sc.states);
+    let x0 = s.x[1];
+    let n = DVec3::ONE.normalize();
+    Squeeze {
+        sc,
+        s,
+        x0,
+        n,
+        t: n.any_orthonormal_vector(),
+        u_n,
+    }
+}
+
 /// A face that breaks while compressed (Table 1, p = 20 MPa across it, then sheared past
 /// its capped Mohr-Coulomb onset): the normal force on b stays the compression's through
 /// the break (1e-9: no jump when the springs break), the pair stays off the contact list
@@ -220,15 +257,16 @@ fn set_level_mode_one_work() {
 /// (once, in the report, then no longer evaluated: zero force) when pulled open.
 #[test]
 fn a_crack_broken_closed_keeps_pushing_until_it_opens() {
-    let mut sc = scene(&two_tets(), law(|m| m.damping_beta_s = 0.0));
-    let l = *sc.bonds.law();
-    let n = DVec3::ONE.normalize();
-    let t = n.any_orthonormal_vector();
+    let Squeeze {
+        mut sc,
+        mut s,
+        x0,
+        n,
+        t,
+        u_n,
+    } = squeeze(true);
     let area = 3f64.sqrt() / 2.0 * 0.02f64.powi(2);
-    let p = 20e6;
-    let u_n = -p / l.k_n_pa_m;
-    let mut s = soa(&sc.states);
-    let x0 = s.x[1];
+    let p = SQUEEZE_PA;
     let mut broke_at = None;
     for k in 1..=2000 {
         s.x[1] = x0 + n * u_n + t * (0.5e-6 * k as f64);
@@ -270,19 +308,14 @@ fn a_crack_broken_closed_keeps_pushing_until_it_opens() {
 /// compressed face is released in the step it breaks, and its springs push no more.
 #[test]
 fn without_closed_cracks_a_broken_face_goes_to_the_contacts_at_once() {
-    let mut sc = scene(
-        &two_tets(),
-        law(|m| {
-            m.damping_beta_s = 0.0;
-            m.closed_cracks = false;
-        }),
-    );
-    let l = *sc.bonds.law();
-    let n = DVec3::ONE.normalize();
-    let t = n.any_orthonormal_vector();
-    let u_n = -20e6 / l.k_n_pa_m;
-    let mut s = soa(&sc.states);
-    let x0 = s.x[1];
+    let Squeeze {
+        mut sc,
+        mut s,
+        x0,
+        n,
+        t,
+        u_n,
+    } = squeeze(false);
     let mut broke = false;
     for k in 1..=2000 {
         s.x[1] = x0 + n * u_n + t * (0.5e-6 * k as f64);

@@ -205,7 +205,8 @@ const WALL_STEP: [&str; 4] = [
     "wall_tri_sums",
     "wall_reduce",
 ];
-/// `wall.wgsl`'s `W_CHUNKS`: the chunks the wall-pair list is cut into for the loads.
+/// The chunks the wall-pair list is cut into for the loads (`wall.wgsl`'s `W_CHUNKS`,
+/// prepended to it by [`step_shader_source`]).
 const W_CHUNKS: usize = 256;
 /// The kernels that build the triangle references of the wall pairs (`wall.wgsl`), after
 /// the upload and each rebuild.
@@ -269,6 +270,7 @@ pub fn step_shader_source() -> String {
     s.push('\n');
     s.push_str(include_str!("contact.wgsl"));
     s.push('\n');
+    s.push_str(&format!("const W_CHUNKS: u32 = {W_CHUNKS}u;\n"));
     s.push_str(include_str!("wall.wgsl"));
     s
 }

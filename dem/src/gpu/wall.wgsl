@@ -425,8 +425,8 @@ fn wall_sum(i: u32, f: vec3<f64>, t: vec3<f64>) -> array<vec3<f64>, 2> {
 // wall-pair list cut into W_CHUNKS chunks of ceil(n / W_CHUNKS) consecutive pairs; per
 // (chunk, wall) the sum of the chunk's pairs of that wall in list order (`wall_partial`),
 // then per wall the sum of its chunk sums in chunk order (`wall_reduce`). Deterministic;
-// the CPU sums the same terms in list order (the two agree to round-off).
-const W_CHUNKS: u32 = 256u;
+// the CPU sums the same terms in list order (the two agree to round-off). W_CHUNKS is
+// prepended by `step_shader_source` from `gpu/mod.rs`'s constant, which sizes the dispatch.
 
 // f64 words of `wacc` before the chunk sums (per wall 12, per triangle 5).
 fn wacc_parts() -> u32 {
