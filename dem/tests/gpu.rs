@@ -1297,11 +1297,17 @@ fn the_rock_bed_matches_the_cpu() {
             .iter()
             .map(|f| f.length())
             .fold(0.0, f64::max);
+        let (witnessed, n_pairs) = gpu.witnessed_pairs();
         eprintln!(
-            "rock bed: {} elements, {} candidate pairs, largest force {f_max:.3e} N, {d:?}",
+            "rock bed: {} elements, {} candidate pairs ({witnessed} of {n_pairs} with a \
+             separating witness on the device), largest force {f_max:.3e} N, {d:?}",
             on_cpu.bodies().len(),
             on_cpu.state().pairs.pairs.len()
         );
+        // No pair touches: the separating witnesses skip most pairs' narrow phase (the
+        // rest have no face plane with the other core beyond reach).
+        assert_eq!(n_pairs, on_cpu.state().pairs.pairs.len());
+        assert!(4 * witnessed > 3 * n_pairs, "{witnessed} of {n_pairs}");
         assert!(
             d[0] < 1e-12 && d[1] < 1e-9 && d[2] < 1e-9 && d[4] < 1e-6,
             "{d:?}"

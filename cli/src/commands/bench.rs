@@ -233,9 +233,11 @@ fn run_gpu(args: &BenchArgs) -> Result<()> {
     for (name, bed, steps) in beds {
         scenes::measure(bed, &mut gpu, 2)?;
         let t = fastest(bed, &mut gpu, steps, args.repeat)?;
+        let (witnessed, n_pairs) = gpu.witnessed_pairs();
         println!(
             "{name:<22} gpu  bodies {:>7}  {:>10.3e} element-steps/s  ({} steps in {:.3} s, \
-             contacts {} + {}, dt {:.2e} s)",
+             contacts {} + {}, pairs {n_pairs} ({witnessed} with a separating witness), \
+             dt {:.2e} s)",
             t.bodies,
             t.element_steps_per_s,
             t.steps,

@@ -146,6 +146,8 @@ var<private> stop_at_first: bool;
 var<private> beyond_a: array<vec2<u32>, MAX_VERTICES>;
 var<private> beyond_b: array<vec2<u32>, MAX_VERTICES>;
 var<private> feat_a: array<u32, MAX_VERTICES>;
+// The separating face plane `narrow` found (0: none; see `witness_separates`).
+var<private> found_witness: u32;
 
 // `feature_key(kind, id_a, id_b)` as (low, high) words.
 fn feature_key(kind: u32, id_a: u32, id_b: u32) -> vec2<u32> {
@@ -417,11 +419,51 @@ fn edge_pairs(ca: Core, r_a: f64, cb: Core, r_b: f64) {
     }
 }
 
+// The witness of a separating face plane found in a mask of all vertices beyond range:
+// 1 + the face's index, bit 31 set where the face is a's (b's vertices beyond it).
+fn witness_of(all: vec2<u32>, face_of_a: bool) -> u32 {
+    var f = firstTrailingBit(all.x);
+    if (all.x == 0u) {
+        f = 32u + firstTrailingBit(all.y);
+    }
+    return (1u + f) | select(0u, 0x80000000u, face_of_a);
+}
+
+// Whether the separating plane of witness w (`witness_of`, nonzero) still has every
+// vertex of the other core at least range beyond it: then `narrow` finds no contact (it
+// returns at the same test, with the same plane distances), and the pair is skipped
+// without the other planes (`contacts_in`'s separating-axis witness, `PairCache`).
+fn witness_separates(ca: Core, cb: Core, range: f64, w: u32) -> bool {
+    let f = (w & 0x7fffffffu) - 1u;
+    if ((w & 0x80000000u) == 0u) {
+        if (f >= min(cb.nf, 64u)) {
+            return false;
+        }
+        for (var i = 0u; i < ca.nv; i += 1u) {
+            if (!(plane(cb, f, vtx(ca, i)) >= range)) {
+                return false;
+            }
+        }
+        return true;
+    }
+    if (f >= min(ca.nf, 64u)) {
+        return false;
+    }
+    for (var j = 0u; j < cb.nv; j += 1u) {
+        if (!(plane(ca, f, vtx(cb, j)) >= range)) {
+            return false;
+        }
+    }
+    return true;
+}
+
 // `contacts_in`: the contacts of dilated cores ca (radius r_a) and cb (r_b), sorted by
-// feature key, into `found` / `n_found`.
+// feature key, into `found` / `n_found`; a separating face plane, if it returns at one,
+// into `found_witness`.
 fn narrow(ca: Core, r_a: f64, cb: Core, r_b: f64) {
     n_found = 0u;
     overflow = false;
+    found_witness = 0u;
     let range = r_a + r_b;
     // Separating face planes: all of a beyond one face of b (or the reverse).
     var all_a = vec2<u32>(0xffffffffu);
@@ -431,6 +473,7 @@ fn narrow(ca: Core, r_a: f64, cb: Core, r_b: f64) {
         feat_a[i] = F_NONE;
     }
     if (cb.nf > 0u && any(all_a != vec2<u32>(0u))) {
+        found_witness = witness_of(all_a, false);
         return;
     }
     var all_b = vec2<u32>(0xffffffffu);
@@ -439,6 +482,7 @@ fn narrow(ca: Core, r_a: f64, cb: Core, r_b: f64) {
         all_b &= beyond_b[j];
     }
     if (ca.nf > 0u && any(all_b != vec2<u32>(0u))) {
+        found_witness = witness_of(all_b, true);
         return;
     }
     for (var i = 0u; i < ca.nv; i += 1u) {
@@ -539,8 +583,15 @@ fn contact_pairs(@builtin(global_invocation_id) gid: vec3<u32>) {
     n_found = 0u;
     overflow = false;
     stop_at_first = false;
+    // The pair's separating-plane witness from the steps before (`pairs[p].w`).
+    var witness = pr.w;
     if (a.v.w != 0.0 && b.v.w != 0.0 && !spheres_apart(a, b, 0.0)) {
-        narrow(core_of(pr.x), a.xr.w, core_of(pr.y), b.xr.w);
+        let ca = core_of(pr.x);
+        let cb = core_of(pr.y);
+        if (witness == 0u || !witness_separates(ca, cb, a.xr.w + b.xr.w, witness)) {
+            narrow(ca, a.xr.w, cb, b.xr.w);
+            witness = found_witness;
+        }
     }
     if (overflow) {
         atomicMin(&control[C_OVERFLOW_PAIR], p);
@@ -568,7 +619,7 @@ fn contact_pairs(@builtin(global_invocation_id) gid: vec3<u32>) {
             penetrations += 1u;
         }
     }
-    pairs[p] = vec4<u32>(pr.x, pr.y, n_found, 0u);
+    pairs[p] = vec4<u32>(pr.x, pr.y, n_found, witness);
     pair_out[p] = out;
     if (penetrations > 0u) {
         atomicAdd(&control[C_PENETRATIONS], penetrations);
@@ -775,13 +826,15 @@ fn pair_compact(@builtin(global_invocation_id) gid: vec3<u32>) {
     let n_old = atomicLoad(&control[C_NPAIRS]);
     let lo = prev_lower_bound(false, n_old, i, j);
     var n = 0u;
+    var witness = 0u;
     if (lo < n_old && pairs_prev[lo].x == i && pairs_prev[lo].y == j) {
         n = min(pairs_prev[lo].z, MAX_CONTACTS);
+        witness = pairs_prev[lo].w;
         for (var k = 0u; k < n; k += 1u) {
             hist[at * MAX_CONTACTS + k] = hist_prev[lo * MAX_CONTACTS + k];
         }
     }
-    pairs[at] = vec4<u32>(i, j, n, 0u);
+    pairs[at] = vec4<u32>(i, j, n, witness);
 }
 
 // Pair k of the list before the last rebuild: the body pairs, or the wall pairs (`wall`).

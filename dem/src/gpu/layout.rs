@@ -418,6 +418,13 @@ fn read_hist(rh: &Reader<'_>, p: usize, len: usize, out: &mut Vec<HistoryEntry>)
     }
 }
 
+/// How many of the `n` pairs read back carry a separating-plane witness (`pairs[p].w`,
+/// `contact.wgsl`'s `witness_separates`).
+pub(super) fn witnessed_pairs(pairs: &[u8], n: usize) -> usize {
+    let rp = Reader(pairs);
+    (0..n).filter(|p| rp.u32(p * PAIR_BYTES + 12) != 0).count()
+}
+
 /// The pair list and histories read back (`n` pairs).
 pub(super) fn read_pairs(pairs: &[u8], hist: &[u8], n: usize) -> PairHistory<[u32; 2]> {
     let (rp, rh) = (Reader(pairs), Reader(hist));

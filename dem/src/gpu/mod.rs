@@ -21,7 +21,10 @@
 //! and domain guard and the Verlet check, exact as the CPU's (`kick_drift`); every core
 //! posed in the world frame (`pose_cores`, `PosedChunk::pose`); per candidate pair the
 //! narrow phase of dilated polyhedra (`contact_pairs`: `krossa_contact`'s `contacts_in`
-//! ported — separating face planes, vertex-core contacts by the closest-feature search,
+//! ported — separating face planes (the one found is kept with the pair, over rebuilds,
+//! as its witness: while every vertex of the other core stays beyond reach of that plane,
+//! the next steps test it alone and skip the pair, with the same result; see
+//! [`GpuBackend::witnessed_pairs`]), vertex-core contacts by the closest-feature search,
 //! the vertex-vertex pair kept once, edge-edge contacts with the Gauss-map screen and
 //! the normal-cone test, the CPU's feature keys and contact order) and the contact law
 //! (`resolve_pair`: the pair's summed stiffness, the f64 twin of `krossa_contact`'s law
@@ -298,6 +301,8 @@ pub struct GpuBackend {
     res: Option<Resources>,
     synced: Option<u64>,
     times: PhaseTimes,
+    /// At the last read-back: the pairs with a separating-plane witness, and all pairs.
+    witnessed: (usize, usize),
 }
 
 /// The device buffers of one world revision.
@@ -485,12 +490,22 @@ impl GpuBackend {
             res: None,
             synced: None,
             times: PhaseTimes::default(),
+            witnessed: (0, 0),
         })
     }
 
     /// The adapter this backend runs on.
     pub fn adapter(&self) -> &GpuAdapterInfo {
         &self.info
+    }
+
+    /// At the end of the last advance: how many pairs of the device's pair list carry a
+    /// separating-plane witness (a face plane of one core with every vertex of the other
+    /// beyond reach at the pair's last narrow phase: the next step tests that plane alone
+    /// and skips the pair while it holds), and how many pairs the list has. A cache: it
+    /// never changes a contact.
+    pub fn witnessed_pairs(&self) -> (usize, usize) {
+        self.witnessed
     }
 
     /// Per-kernel device times (s per dispatch) on `world`'s current state: each kernel
@@ -1238,6 +1253,7 @@ impl GpuBackend {
             )));
         }
         let pairs = layout::read_pairs(&down[4], &down[5], n_pairs);
+        self.witnessed = (layout::witnessed_pairs(&down[4], n_pairs), n_pairs);
         // Fold the result into the world (nothing above changed it).
         let n_faces = res.n_faces;
         let mut bond_update = None;
