@@ -436,21 +436,19 @@ fn witness_of(all: vec2<u32>, face_of_a: bool) -> u32 {
 fn witness_separates(ca: Core, cb: Core, range: f64, w: u32) -> bool {
     let f = (w & 0x7fffffffu) - 1u;
     if ((w & 0x80000000u) == 0u) {
-        if (f >= min(cb.nf, 64u)) {
-            return false;
-        }
-        for (var i = 0u; i < ca.nv; i += 1u) {
-            if (!(plane(cb, f, vtx(ca, i)) >= range)) {
-                return false;
-            }
-        }
-        return true;
+        return all_beyond(cb, f, ca, range);
     }
-    if (f >= min(ca.nf, 64u)) {
+    return all_beyond(ca, f, cb, range);
+}
+
+// Whether every vertex of core cv lies at least range beyond face f (among the first 64)
+// of core cp.
+fn all_beyond(cp: Core, f: u32, cv: Core, range: f64) -> bool {
+    if (f >= min(cp.nf, 64u)) {
         return false;
     }
-    for (var j = 0u; j < cb.nv; j += 1u) {
-        if (!(plane(ca, f, vtx(cb, j)) >= range)) {
+    for (var i = 0u; i < cv.nv; i += 1u) {
+        if (!(plane(cp, f, vtx(cv, i)) >= range)) {
             return false;
         }
     }
