@@ -1032,7 +1032,9 @@ fn rocks_among_walls_by(
 
 /// A rotating drum (`WallSpec::Drum`, r = 3 cm, 2 cm long, 24 facets, turning at
 /// 30 rad/s about x) with three rocks thrown onto its mantle at 1 m/s: 10,000 steps
-/// (dt = dt_c = 4.9e-7 s) in 40 samples. The wall-sample series (mean force and moment about the drum's axis point
+/// (dt = dt_c = 4.9e-7 s) in 40 samples. Its 96 triangles are enough for the device's
+/// rest-frame triangle grid (the plates' and boxes' triangles are all tested): the grid
+/// turns with the drum. The wall-sample series (mean force and moment about the drum's axis point
 /// per interval, the drive power M · ω derived from it), the triangle forces, wear work
 /// and peak pressures against the CPU's, within 1e-6 relative at every sample; bodies,
 /// pairs, keys and candidate triangles as in `contact_parity`. The rocks strike the
@@ -1042,23 +1044,9 @@ fn rocks_among_walls_by(
 #[test]
 fn a_rotating_drum_matches_the_cpu() {
     let Some(mut gpu) = gpu() else { return };
+    let segments = 24;
     let rate = 30.0;
-    let drum = krossa_dem::WallSpec::Drum {
-        name: "drum".into(),
-        center_m: DVec3::ZERO,
-        axis: DVec3::X,
-        radius_m: 0.03,
-        length_m: 0.02,
-        segments: 24,
-        wear_coefficient_per_pa: 1e-13,
-        motion: krossa_dem::WallMotion::Rotation {
-            axis_point_m: DVec3::ZERO,
-            axis: DVec3::X,
-            rate_rad_s: rate,
-        },
-    }
-    .build()
-    .unwrap();
+    let drum = turning_drum(segments, rate);
     let centres = [
         DVec3::new(-0.004, -0.012, -0.02),
         DVec3::new(0.004, 0.0, -0.021),
@@ -1085,16 +1073,85 @@ fn a_rotating_drum_matches_the_cpu() {
         touching += usize::from(samples[0].force_n.length() > 0.0);
     }
     eprintln!(
-        "rotating drum: |dx| {:.2e} m, |dv| {:.2e} m/s, wall samples {worst_samples:.2e} \
-         relative, largest drive power {power_max:.2e} W, {} rebuilds, {touching} of 40 \
-         samples loaded",
+        "rotating drum, {segments} facets ({} triangles): |dx| {:.2e} m, |dv| {:.2e} m/s, \
+         wall samples {worst_samples:.2e} relative, largest drive power {power_max:.2e} W, \
+         {} rebuilds, {touching} of 40 samples loaded",
+        on_cpu.walls()[0].mesh.triangles().len(),
         worst[0],
         worst[1],
         on_cpu.state().events.rebuilds
     );
+    // `GRID_MIN_TRIANGLES` (64) or more: the device searches this wall's grid.
+    assert!(on_cpu.walls()[0].mesh.triangles().len() >= 64);
     assert!(power_max > 0.0, "the drum drags the rocks");
     assert!(
         touching >= 3,
+        "the rocks load the mantle: {touching} samples"
+    );
+}
+
+/// A drum (r = 3 cm, 2 cm long, axis x through the origin) of `segments` facets turning at
+/// `rate` rad/s about its axis.
+fn turning_drum(segments: u32, rate: f64) -> krossa_dem::Wall {
+    krossa_dem::WallSpec::Drum {
+        name: "drum".into(),
+        center_m: DVec3::ZERO,
+        axis: DVec3::X,
+        radius_m: 0.03,
+        length_m: 0.02,
+        segments,
+        wear_coefficient_per_pa: 1e-13,
+        motion: krossa_dem::WallMotion::Rotation {
+            axis_point_m: DVec3::ZERO,
+            axis: DVec3::X,
+            rate_rad_s: rate,
+        },
+    }
+    .build()
+    .unwrap()
+}
+
+/// The device's triangle grid lies in the wall's rest frame, and a body's centre is taken
+/// into it at each rebuild: a drum of 96 facets (384 triangles, cells of about its 2 cm
+/// length) turning at 600 rad/s, so that over 5,000 steps its mantle travels 1.5 rad,
+/// 4.4 cm at the wall, more than two cells, with three rocks thrown onto it. The bodies,
+/// pairs and every rebuild's candidate triangles as the CPU's at each of 20 samples
+/// (`assert_pairs_match`), and the wall samples within 1e-6 relative. Searching the
+/// grid with world-frame centres passes the 30 rad/s drum but not this one.
+#[test]
+fn a_fast_turning_drum_keeps_its_grid() {
+    let Some(mut gpu) = gpu() else { return };
+    let rate = 600.0;
+    let drum = turning_drum(96, rate);
+    let centres = [
+        DVec3::new(-0.004, -0.01, -0.021),
+        DVec3::new(0.004, 0.0, -0.022),
+        DVec3::new(0.0, 0.01, -0.021),
+    ];
+    let start = rocks_among_walls(vec![drum], &centres, DVec3::new(0.0, 0.0, -2.0));
+    let mut cpu = CpuBackend::new(1).unwrap();
+    let (mut on_cpu, mut on_gpu) = (start.clone(), start);
+    let (mut touching, mut worst) = (0, 0.0f64);
+    for _ in 0..20 {
+        cpu.advance(&mut on_cpu, 250).unwrap();
+        gpu.advance(&mut on_gpu, 250).unwrap();
+        assert_eq!(on_cpu.state().events, on_gpu.state().events);
+        assert_pairs_match(&on_cpu, &on_gpu);
+        let d = body_differences(&on_cpu, &on_gpu);
+        assert!(d[0] < 1e-10 && d[1] < 1e-7, "{d:?}");
+        let (w, samples) = assert_walls_match(&mut on_cpu, &mut on_gpu, 1e-6);
+        worst = worst.max(w);
+        touching += usize::from(samples[0].force_n.length() > 0.0);
+    }
+    let turned = rate * on_cpu.state().time_s;
+    eprintln!(
+        "fast drum: turned {turned:.2} rad, {} rebuilds, {touching} of 20 samples loaded, \
+         wall samples {worst:.2e} relative",
+        on_cpu.state().events.rebuilds
+    );
+    assert!(turned > 1.4, "{turned}");
+    assert!(
+        touching >= 2,
         "the rocks load the mantle: {touching} samples"
     );
 }

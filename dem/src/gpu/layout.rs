@@ -3,7 +3,7 @@
 //! largest alignment), and read back. The naga test (`shader_validates_and_matches_layouts`
 //! in `gpu/mod.rs`) checks every size here against the shader's own layouter.
 
-use glam::{DQuat, DVec3};
+use glam::{DMat3, DQuat, DVec3};
 use krossa_contact::{HistoryEntry, PairHistory, Pose, PosedBuffer, PosedWall, max_displacement};
 use krossa_fracture::{BondSet, OnsetMode, SpringPhase, SpringState};
 
@@ -540,6 +540,8 @@ pub(super) fn walls(world: &World) -> Walls {
         let tri_edges_at = tris_at + 3 * nt;
         let edges_at = tri_edges_at + 3 * nt;
         let vfeat_at = edges_at + 4 * ne;
+        let grid_at = vfeat_at + nv;
+        let grid = (nt >= GRID_MIN_TRIANGLES).then(|| triangle_grid(m));
         let header = [
             nv,
             nt,
@@ -550,6 +552,7 @@ pub(super) fn walls(world: &World) -> Walls {
             vfeat_at,
             table_at,
             acc_at,
+            if grid.is_some() { grid_at } else { 0 },
         ];
         for (k, x) in header.into_iter().enumerate() {
             topo[WALL_HEADER_WORDS * w + k] = x as u32;
@@ -562,7 +565,10 @@ pub(super) fn walls(world: &World) -> Walls {
                 .flat_map(|e| [e.v[0], e.v[1], e.triangles[0], u32::from(e.feature)]),
         );
         topo.extend(m.vertex_feature().iter().map(|&f| u32::from(f)));
-        table_at += 3 + nv + 2 * nt + 2 * ne;
+        if let Some(g) = grid {
+            topo.extend(g);
+        }
+        table_at += WALL_TABLE_FIXED + nv + 2 * nt + 2 * ne;
         acc_at += TRIANGLE_ACC_WORDS * nt;
     }
     let mut t = Bytes::default();
@@ -576,12 +582,107 @@ pub(super) fn walls(world: &World) -> Walls {
     }
 }
 
+/// vec4s of a wall's table entry besides its vertices, triangles and edges: its reference
+/// point's motion (3) and its placement (3: the rotation's columns, w the translation).
+const WALL_TABLE_FIXED: usize = 6;
+/// Triangles from which a wall gets a triangle grid (fewer: every triangle is tested).
+pub(super) const GRID_MIN_TRIANGLES: usize = 64;
+/// Cells of a triangle grid per axis, at most (the cell coordinates pack in 10 bits).
+const GRID_MAX_DIM: usize = 1023;
+
+/// The rest-frame triangle grid of a wall mesh for `wall.wgsl`'s candidate search, as
+/// words of `wall_topo`: the origin and the cell side (f32 bits: the host bins and the
+/// device queries with the same f32 values, held exactly in f64), the cells per axis,
+/// per cell the start of its triangles (cells + 1), the triangles cell by cell
+/// (ascending in each), and per triangle its first cell (x | y << 10 | z << 20).
+///
+/// Cells of side h = the mean of the triangles' largest bounding-box extents, grown by
+/// 1.25 while the grid has more than 8 cells per triangle (+ 64) or more than
+/// `GRID_MAX_DIM` per axis; each triangle is binned into every cell of its rest-frame
+/// bounding box (cell coordinates clamped to the grid). The motions are rigid (x =
+/// translation + R x₀), so a body's centre taken into the rest frame finds every triangle
+/// within reach in the cells of its reach box; the exact tests (in the world frame, as
+/// the CPU's) then decide, so the grid changes no result.
+fn triangle_grid(m: &krossa_contact::WallMesh) -> Vec<u32> {
+    let v = m.vertices();
+    let tris = m.triangles();
+    let boxes: Vec<(DVec3, DVec3)> = tris
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| v[i as usize]);
+            (a.min(b).min(c), a.max(b).max(c))
+        })
+        .collect();
+    let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+    for p in v {
+        lo = lo.min(*p);
+        hi = hi.max(*p);
+    }
+    let origin = lo.as_vec3().as_dvec3();
+    let extent = (hi - origin).max(DVec3::ZERO);
+    let mean = boxes
+        .iter()
+        .map(|(a, b)| (*b - *a).max_element())
+        .sum::<f64>()
+        / boxes.len() as f64;
+    let cap = (8 * tris.len() + 64) as f64;
+    let mut h = f64::from(mean.max(1e-6 * extent.max_element()).max(1e-9) as f32);
+    let dims_of = |h: f64| (extent / h).floor() + DVec3::ONE;
+    while dims_of(h).element_product() > cap || dims_of(h).max_element() > GRID_MAX_DIM as f64 {
+        h = f64::from((1.25 * h) as f32);
+    }
+    let d = dims_of(h);
+    let dims = [d.x as i64, d.y as i64, d.z as i64];
+    let cell_of = |p: DVec3| -> [i64; 3] {
+        let q = ((p - origin) / h).floor();
+        [q.x, q.y, q.z].map(|c| (c as i64).max(0))
+    };
+    let clamp = |c: [i64; 3]| std::array::from_fn::<i64, 3, _>(|k| c[k].min(dims[k] - 1));
+    let index = |c: [i64; 3]| ((c[2] * dims[1] + c[1]) * dims[0] + c[0]) as usize;
+    let n_cells = (dims[0] * dims[1] * dims[2]) as usize;
+    let mut binned: Vec<(u32, u32)> = Vec::new();
+    let mut first = Vec::with_capacity(tris.len());
+    for (t, (a, b)) in boxes.iter().enumerate() {
+        let (c0, c1) = (clamp(cell_of(*a)), clamp(cell_of(*b)));
+        first.push((c0[0] | c0[1] << 10 | c0[2] << 20) as u32);
+        for z in c0[2]..=c1[2] {
+            for y in c0[1]..=c1[1] {
+                for x in c0[0]..=c1[0] {
+                    binned.push((index([x, y, z]) as u32, t as u32));
+                }
+            }
+        }
+    }
+    binned.sort_unstable();
+    let mut out = vec![
+        (origin.x as f32).to_bits(),
+        (origin.y as f32).to_bits(),
+        (origin.z as f32).to_bits(),
+        (h as f32).to_bits(),
+        dims[0] as u32,
+        dims[1] as u32,
+        dims[2] as u32,
+    ];
+    let mut starts = vec![0u32; n_cells + 1];
+    for &(c, _) in &binned {
+        starts[c as usize + 1] += 1;
+    }
+    for c in 0..n_cells {
+        starts[c + 1] += starts[c];
+    }
+    out.extend(starts);
+    out.extend(binned.iter().map(|&(_, t)| t));
+    out.extend(first);
+    out
+}
+
 /// Appends the wall table's entry for a step at time `t` to `out`: every wall posed by the
 /// CPU's code into `posed`, the largest wall-vertex displacement from `reference` (the
 /// wall term of `moved_since_rebuild`), then per wall its reference point's position
 /// (w: the wall's dilation), velocity and angular velocity, its posed vertices, triangle
-/// normals, triangle bounding spheres (`triangle_pairs`' centroid and radius) and edge
-/// into-vectors.
+/// normals, triangle bounding spheres (`triangle_pairs`' centroid and radius), edge
+/// into-vectors and its placement (the rotation's columns, w the translation's
+/// components: x = translation + R x₀, for the triangle grid's rest-frame query).
 pub(super) fn wall_table_step(
     world: &World,
     t: f64,
@@ -618,6 +719,12 @@ pub(super) fn wall_table_step(
         for into in &p.edge_into {
             out.vec4(into[0], 0.0);
             out.vec4(into[1], 0.0);
+        }
+        // The placement, for the triangle grid's rest-frame query.
+        let pl = wall.placement(t);
+        let r = DMat3::from_quat(pl.rotation);
+        for k in 0..3 {
+            out.vec4(r.col(k), pl.translation[k]);
         }
     }
 }

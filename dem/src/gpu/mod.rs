@@ -59,8 +59,18 @@
 //! edge of one: where `wall_contacts` puts a contact) are counted, prefix-summed, filled
 //! and sorted after the upload and each rebuild (`tref_*`, in the pair-list scratch, up
 //! to 4 per candidate triangle). At a rebuild, per body its candidate triangles wall by wall
-//! (`triangle_pairs`' exact test — the CPU's grid only proposes — on all triangles),
-//! counted, prefix-summed, filled, the wall pairs' histories carried over by (body, wall).
+//! (`triangle_pairs`' exact test — the CPU's grid only proposes), counted, prefix-summed,
+//! filled, the wall pairs' histories carried over by (body, wall). A wall of fewer than 64
+//! triangles has all its triangles tested; a larger one has a uniform grid in its rest
+//! frame, built on the host at the upload (`layout::triangle_grid`: each triangle binned
+//! into the cells of its rest-frame box). The walls move rigidly, so each body's centre is
+//! taken into the rest frame by the step's placement (in the wall table), the cells of its
+//! padded reach box are searched, each triangle tested in the first cell it shares with
+//! that box only, and the list sorted into triangle order: the brute force's list, bit for
+//! bit (`a_fast_turning_drum_keeps_its_grid`: a drum turned 1.5 rad, more than two cells).
+//! Measured on lavapipe, 4,096 icosahedra falling in a turning drum of 8,000 triangles,
+//! 400 steps with 10 rebuilds: 8.27 and 8.13 s with every triangle tested, 6.95 and 6.84 s
+//! with the grid (about 0.13 s less per rebuild; a scratch program, alternately).
 //! [`World::take_wall_samples`], the triangle forces, the wear work, depth and peak
 //! pressures are then the CPU's. The elastic energy, the onset/break totals and the
 //! broken faces are tallied on the device and folded into the world's
@@ -95,10 +105,9 @@
 //! 262,144 pairs of history). An adapter with fewer than 26 storage buffers per shader
 //! stage is not used ([`DemError::GpuUnavailable`]). So it steps worlds of bonded rocks,
 //! free elements and rigid rocks, with contacts and kinematic walls, exactly as the CPU
-//! would, or says why it cannot. Cost to know: the wall candidate search tests every
-//! triangle per body at a rebuild (bodies × triangles tests; the CPU's grid proposes
-//! fewer), and the rebuild's prefix sums are one workgroup of 256 (at 10⁶ bodies, 4,000
-//! words per invocation).
+//! would, or says why it cannot. Cost to know: the rebuild's prefix sums are one
+//! workgroup of 256 (at 10⁶ bodies, 4,000 words per invocation), and a rebuild reads the
+//! control block back twice (the candidate totals, then the pair count).
 //!
 //! **Precision: f64 on the device** (the adapter must have [`wgpu::Features::SHADER_F64`];
 //! lavapipe has it, and so do data-centre GPUs, the H100 at half its f32 rate). The

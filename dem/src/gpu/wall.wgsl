@@ -26,8 +26,11 @@ const WHY_WALL_OVERFLOW: u32 = 64u; // a wall pair has more contacts than the de
 const WOUT_STRIDE: u32 = 35u;
 
 // Per wall, a header of 16 words (nv, nt, ne, tris_at, tri_edges_at, edges_at, vfeat_at,
-// table_at, acc_at), then its triangles (3 vertex ids), triangle edges (3 edge ids),
-// edges (v0, v1, first triangle, feature) and vertex feature flags.
+// table_at, acc_at, grid_at), then its triangles (3 vertex ids), triangle edges (3 edge
+// ids), edges (v0, v1, first triangle, feature), vertex feature flags and, where grid_at
+// is not 0, its rest-frame triangle grid (`layout::triangle_grid`: origin and cell side
+// as f32 bits, cells per axis, cell starts, triangles by cell, each triangle's first
+// cell).
 @group(0) @binding(17) var<storage, read> wall_topo: array<u32>;
 @group(0) @binding(18) var<storage, read> wall_table: array<vec4<f64>>;
 // The wall-pair list (body, wall, history length | triangle count << 8, first
@@ -52,6 +55,7 @@ struct Wall {
     vfeat_at: u32,
     table_at: u32,
     acc_at: u32,
+    grid_at: u32,
 }
 
 fn wall_of(w: u32) -> Wall {
@@ -59,7 +63,7 @@ fn wall_of(w: u32) -> Wall {
     return Wall(
         wall_topo[h], wall_topo[h + 1u], wall_topo[h + 2u], wall_topo[h + 3u],
         wall_topo[h + 4u], wall_topo[h + 5u], wall_topo[h + 6u], wall_topo[h + 7u],
-        wall_topo[h + 8u],
+        wall_topo[h + 8u], wall_topo[h + 9u],
     );
 }
 
@@ -85,6 +89,10 @@ fn wsphere(wl: Wall, sb: u32, t: u32) -> vec4<f64> {
 }
 fn winto(wl: Wall, sb: u32, e: u32, k: u32) -> vec3<f64> {
     return wall_table[sb + wl.table_at + 3u + wl.nv + 2u * wl.nt + 2u * e + k].xyz;
+}
+// Column k of the wall's rotation at the step, w the translation's component k.
+fn wframe(wl: Wall, sb: u32, k: u32) -> vec4<f64> {
+    return wall_table[sb + wl.table_at + 3u + wl.nv + 2u * wl.nt + 2u * wl.ne + k];
 }
 fn wtri(wl: Wall, t: u32) -> vec3<u32> {
     let a = wl.tris_at + 3u * t;
@@ -563,6 +571,89 @@ fn n_tris() -> u32 {
     return first_tri(last) + last.nt;
 }
 
+// `triangle_pairs`' exact test of triangle t for a body centred at x: |x - m_t| < reach +
+// r_t and the triangle within reach.
+fn tri_within(wl: Wall, sb: u32, t: u32, x: vec3<f64>, reach: f64) -> bool {
+    let sp = wsphere(wl, sb, t);
+    if (!(length(x - sp.xyz) < reach + sp.w)) {
+        return false;
+    }
+    let tri = wtri(wl, t);
+    let cl = closest_on_triangle(x, wvtx(wl, sb, tri.x), wvtx(wl, sb, tri.y),
+                                 wvtx(wl, sb, tri.z));
+    return length(cl.q - x) < reach;
+}
+
+// The triangles of wall wl within reach of x (`tri_within`) found through its rest-frame
+// grid: x taken into the rest frame, the cells of its reach box (padded so that the
+// transform's round-off loses nothing), each triangle tested in the first cell it shares
+// with that box only (so once); counted, or written from wtris[at] on and sorted there
+// (`write`), so the list is the brute force's, in triangle order.
+fn grid_candidates(wl: Wall, sb: u32, x: vec3<f64>, reach: f64, write: bool, at: u32) -> u32 {
+    let g = wl.grid_at;
+    let origin = vec3<f64>(f64(bitcast<f32>(wall_topo[g])), f64(bitcast<f32>(wall_topo[g + 1u])),
+                           f64(bitcast<f32>(wall_topo[g + 2u])));
+    let h = f64(bitcast<f32>(wall_topo[g + 3u]));
+    let dims = vec3<i32>(i32(wall_topo[g + 4u]), i32(wall_topo[g + 5u]), i32(wall_topo[g + 6u]));
+    let starts = g + 7u;
+    let n_cells = u32(dims.x * dims.y * dims.z);
+    let cell_tris = starts + n_cells + 1u;
+    let firsts = cell_tris + wall_topo[starts + n_cells];
+    let f0 = wframe(wl, sb, 0u);
+    let f1 = wframe(wl, sb, 1u);
+    let f2 = wframe(wl, sb, 2u);
+    let d = x - vec3<f64>(f0.w, f1.w, f2.w);
+    let rest = vec3<f64>(dot(f0.xyz, d), dot(f1.xyz, d), dot(f2.xyz, d));
+    let scale = max(max(abs(x.x), abs(x.y)), abs(x.z)) + max(max(abs(f0.w), abs(f1.w)), abs(f2.w))
+        + h * f64(max(max(dims.x, dims.y), dims.z));
+    let grow = reach * (1.0 + 1e-9) + 1e-12 * scale;
+    let top = dims - vec3<i32>(1);
+    // Cells as f64 before the conversion, clamped, so that a far body cannot overflow.
+    let lo_f = floor((rest - vec3<f64>(grow) - origin) / h);
+    let hi_f = floor((rest + vec3<f64>(grow) - origin) / h);
+    if (hi_f.x < 0.0 || hi_f.y < 0.0 || hi_f.z < 0.0 || lo_f.x > f64(top.x)
+        || lo_f.y > f64(top.y) || lo_f.z > f64(top.z)) {
+        return 0u;
+    }
+    let lo = clamp(vec3<i32>(max(lo_f, vec3<f64>(0.0))), vec3<i32>(0), top);
+    let hi = clamp(vec3<i32>(min(hi_f, vec3<f64>(top))), vec3<i32>(0), top);
+    var n = 0u;
+    for (var cz = lo.z; cz <= hi.z; cz += 1) {
+        for (var cy = lo.y; cy <= hi.y; cy += 1) {
+            for (var cx = lo.x; cx <= hi.x; cx += 1) {
+                let c = u32((cz * dims.y + cy) * dims.x + cx);
+                for (var k = wall_topo[starts + c]; k < wall_topo[starts + c + 1u]; k += 1u) {
+                    let t = wall_topo[cell_tris + k];
+                    let fw = wall_topo[firsts + t];
+                    let tf = vec3<i32>(i32(fw & 1023u), i32((fw >> 10u) & 1023u), i32(fw >> 20u));
+                    if (any(max(tf, lo) != vec3<i32>(cx, cy, cz))) {
+                        continue;
+                    }
+                    if (tri_within(wl, sb, t, x, reach)) {
+                        if (write) {
+                            wtris[at + n] = t;
+                        }
+                        n += 1u;
+                    }
+                }
+            }
+        }
+    }
+    if (write) {
+        // Ascending, as the brute force finds them (insertion sort: the lists are short).
+        for (var k = 1u; k < n; k += 1u) {
+            let v = wtris[at + k];
+            var m = k;
+            while (m > 0u && wtris[at + m - 1u] > v) {
+                wtris[at + m] = wtris[at + m - 1u];
+                m -= 1u;
+            }
+            wtris[at + m] = v;
+        }
+    }
+    return n;
+}
+
 // The candidate triangles of body i, wall by wall (`triangle_pairs`' exact test:
 // |c - m_t| < reach + r_t and the triangle within reach, reach = r_i + skin + r_w), and
 // its wall pairs: counted, or written at the body's prefixes (`write`) with the
@@ -584,20 +675,17 @@ fn wall_candidates(i: u32, write: bool) -> vec2<u32> {
         let wl = wall_of(w);
         let reach = b.l.w + (2.0 * params.half_skin + wall_table[sb + wl.table_at].w);
         let start = n_t;
-        for (var t = 0u; t < wl.nt; t += 1u) {
-            let sp = wsphere(wl, sb, t);
-            if (!(length(x - sp.xyz) < reach + sp.w)) {
-                continue;
-            }
-            let tri = wtri(wl, t);
-            let cl = closest_on_triangle(x, wvtx(wl, sb, tri.x), wvtx(wl, sb, tri.y),
-                                         wvtx(wl, sb, tri.z));
-            if (length(cl.q - x) < reach) {
-                if (write) {
-                    wtris[at_t + n_t] = t;
+        if (wl.grid_at == 0u) {
+            for (var t = 0u; t < wl.nt; t += 1u) {
+                if (tri_within(wl, sb, t, x, reach)) {
+                    if (write) {
+                        wtris[at_t + n_t] = t;
+                    }
+                    n_t += 1u;
                 }
-                n_t += 1u;
             }
+        } else {
+            n_t += grid_candidates(wl, sb, x, reach, write, at_t + n_t);
         }
         if (n_t == start) {
             continue;
