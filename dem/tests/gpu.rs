@@ -817,6 +817,47 @@ fn gpu_scratch_and_checkpoints_never_change_a_result() {
     );
 }
 
+/// Dispatches past 65,535 workgroups go in rows (`set_dispatch_row`; a pair list of a
+/// million-body world needs them), and every kernel takes the flat index: a backend that
+/// cuts every dispatch into rows of 3 workgroups (so rows, a partial last row and
+/// invocations past the count in every kernel) gives bit-identical worlds to the usual
+/// one: a bed of 384 tetrahedra in its box (3,023 contacts after 100 steps, its walls, a
+/// rebuild) over 300 steps, and a rock bed of 6 rocks (597 bonded elements, 30 steps).
+#[test]
+fn dispatches_in_rows_change_no_result() {
+    let Some(mut usual) = gpu() else { return };
+    let Some(mut rows) = gpu() else { return };
+    rows.set_dispatch_row(3);
+    let bed = krossa_dem::scenes::tetrahedra_bed(4, 0.01).unwrap();
+    let rocks = krossa_dem::scenes::rock_bed(6, 100).unwrap();
+    assert!(
+        rocks.bodies().len() >= 3 * 3 * 64,
+        "{}",
+        rocks.bodies().len()
+    );
+    for (name, start, steps) in [("tetrahedra bed", bed, 300), ("rock bed", rocks, 30)] {
+        let (mut a, mut b) = (start.clone(), start);
+        let mut contacts = Vec::new();
+        for _ in 0..3 {
+            usual.advance(&mut a, steps / 3).unwrap();
+            rows.advance(&mut b, steps / 3).unwrap();
+            assert!(a.state() == b.state(), "{name}: rows changed the result");
+            contacts.push(a.contact_counts().0);
+        }
+        eprintln!(
+            "{name}: {} bodies, {} pairs, {} rebuilds, contacts {contacts:?} at the three \
+             comparisons: rows of 3 workgroups bit-identical",
+            a.bodies().len(),
+            a.state().pairs.pairs.len(),
+            a.state().events.rebuilds,
+        );
+        if name == "tetrahedra bed" {
+            // The tiles' 0.1 µm overlaps push the bed apart: contacts at first, then few.
+            assert!(contacts[0] > 1000, "{contacts:?}");
+        }
+    }
+}
+
 /// A body leaving the domain: the three bonded rocks in a domain whose upper x bound is
 /// 20 µm beyond rock 1's leading element (thrown at 1 m/s in x): the element is
 /// deactivated at the same step as on the CPU, counted, the rebuild that follows finds no

@@ -109,7 +109,9 @@ fn mat_rot(q: vec4<f64>, v: vec3<f64>) -> vec3<f64> {
 
 // Per body: its core posed at the current pose (`PosedChunk::pose`).
 @compute @workgroup_size(64)
-fn pose_cores(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn pose_cores(@builtin(global_invocation_id) gid_in: vec3<u32>,
+        @builtin(num_workgroups) nwg: vec3<u32>) {
+    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
     let i = gid.x;
     if (i >= params.n_bodies || halted()) {
         return;
@@ -566,7 +568,9 @@ fn old_spring(n_old: u32, key: vec2<u32>) -> vec3<f64> {
 }
 
 @compute @workgroup_size(64)
-fn contact_pairs(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn contact_pairs(@builtin(global_invocation_id) gid_in: vec3<u32>,
+        @builtin(num_workgroups) nwg: vec3<u32>) {
+    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
     let p = gid.x;
     if (p >= atomicLoad(&control[C_NPAIRS]) || latched()) {
         return;
@@ -706,7 +710,9 @@ fn candidates_of(i: u32, write: bool, at: u32) -> u32 {
 }
 
 @compute @workgroup_size(64)
-fn pair_count(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn pair_count(@builtin(global_invocation_id) gid_in: vec3<u32>,
+        @builtin(num_workgroups) nwg: vec3<u32>) {
+    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
     let i = gid.x;
     if (i >= params.n_bodies) {
         return;
@@ -761,7 +767,9 @@ fn scan_counts(@builtin(local_invocation_index) t: u32) {
 
 // Per body: its candidates written at its prefix, sorted by j (`sphere_pairs`' order).
 @compute @workgroup_size(64)
-fn pair_fill(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn pair_fill(@builtin(global_invocation_id) gid_in: vec3<u32>,
+        @builtin(num_workgroups) nwg: vec3<u32>) {
+    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
     let i = gid.x;
     if (i >= params.n_bodies || !in_grid(i)) {
         return;
@@ -783,7 +791,9 @@ fn pair_fill(@builtin(global_invocation_id) gid: vec3<u32>) {
 // Per candidate: kept where the cores, both radii grown by half the skin, have a contact
 // (`rebuild`'s `near`).
 @compute @workgroup_size(64)
-fn pair_near(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn pair_near(@builtin(global_invocation_id) gid_in: vec3<u32>,
+        @builtin(num_workgroups) nwg: vec3<u32>) {
+    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
     let c = gid.x;
     if (c >= atomicLoad(&control[C_CANDIDATES])) {
         return;
@@ -810,7 +820,9 @@ fn scan_keep(@builtin(local_invocation_index) t: u32) {
 // Per kept candidate: the new pair at its prefix, with the history of the same pair in
 // the old list (binary search: both lists are sorted), as `PairHistory::rebuild`.
 @compute @workgroup_size(64)
-fn pair_compact(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn pair_compact(@builtin(global_invocation_id) gid_in: vec3<u32>,
+        @builtin(num_workgroups) nwg: vec3<u32>) {
+    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
     let c = gid.x;
     if (c >= atomicLoad(&control[C_CANDIDATES])) {
         return;
@@ -867,7 +879,9 @@ fn pairs_commit() {
 
 // The gather lists of the current pair list (at the upload and after each rebuild).
 @compute @workgroup_size(64)
-fn adj_clear(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn adj_clear(@builtin(global_invocation_id) gid_in: vec3<u32>,
+        @builtin(num_workgroups) nwg: vec3<u32>) {
+    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
     let i = gid.x;
     if (i <= params.n_bodies) {
         sstore(s_adjn() + i, 0u);
@@ -878,7 +892,9 @@ fn adj_clear(@builtin(global_invocation_id) gid: vec3<u32>) {
 }
 
 @compute @workgroup_size(64)
-fn adj_count(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn adj_count(@builtin(global_invocation_id) gid_in: vec3<u32>,
+        @builtin(num_workgroups) nwg: vec3<u32>) {
+    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
     let p = gid.x;
     if (p < atomicLoad(&control[C_NPAIRS])) {
         atomicAdd(&scratch[s_adjn() + pairs[p].y], 1u);
@@ -891,7 +907,9 @@ fn scan_adj(@builtin(local_invocation_index) t: u32) {
 }
 
 @compute @workgroup_size(64)
-fn adj_fill(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn adj_fill(@builtin(global_invocation_id) gid_in: vec3<u32>,
+        @builtin(num_workgroups) nwg: vec3<u32>) {
+    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
     let p = gid.x;
     if (p < atomicLoad(&control[C_NPAIRS])) {
         let j = pairs[p].y;
@@ -903,7 +921,9 @@ fn adj_fill(@builtin(global_invocation_id) gid: vec3<u32>) {
 // Per body: its second-side pairs sorted (pair order), and the first of its first-side
 // pairs (lower bound in the sorted list).
 @compute @workgroup_size(64)
-fn adj_sort(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn adj_sort(@builtin(global_invocation_id) gid_in: vec3<u32>,
+        @builtin(num_workgroups) nwg: vec3<u32>) {
+    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
     let i = gid.x;
     let n_pairs = atomicLoad(&control[C_NPAIRS]);
     if (i == 0u) {

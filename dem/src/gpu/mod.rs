@@ -105,7 +105,11 @@
 //! 262,144 pairs of history). An adapter with fewer than 26 storage buffers per shader
 //! stage is not used ([`DemError::GpuUnavailable`]). So it steps worlds of bonded rocks,
 //! free elements and rigid rocks, with contacts and kinematic walls, exactly as the CPU
-//! would, or says why it cannot. Cost to know: the rebuild's prefix sums are one
+//! would, or says why it cannot. A list of more than 4,194,240 items (65,535 workgroups
+//! of 64, the most every adapter allows in one dimension: a million-body world's pair
+//! list has more) is dispatched in rows of 65,535 workgroups, every kernel taking the
+//! flat index (`dispatch`; `dispatches_in_rows_change_no_result` cuts every dispatch into
+//! rows of 3 and gets bit-identical worlds). Cost to know: the rebuild's prefix sums are one
 //! workgroup of 256 (at 10⁶ bodies, 4,000 words per invocation), and a rebuild reads the
 //! control block back twice (the candidate totals, then the pair count).
 //!
@@ -271,6 +275,22 @@ fn groups(n: usize) -> u32 {
     (n as u32).div_ceil(WORKGROUP).max(1)
 }
 
+/// Workgroups per dimension every adapter allows (WebGPU's minimum of
+/// `max_compute_workgroups_per_dimension`).
+const MAX_GROUPS_X: u32 = 65_535;
+
+/// Dispatches `g` workgroups of the pass's kernel: in one row up to `row` (the backend's
+/// [`MAX_GROUPS_X`]), in rows of that many beyond (a million-body world's pair list needs more than 4,194,240
+/// invocations). The kernels take the flat index (`step.wgsl`'s `flat`) and ignore the
+/// invocations past their count, as they do in a row's last workgroup.
+fn dispatch(pass: &mut wgpu::ComputePass<'_>, g: u32, row: u32) {
+    if g <= row {
+        pass.dispatch_workgroups(g, 1, 1);
+    } else {
+        pass.dispatch_workgroups(row, g.div_ceil(row), 1);
+    }
+}
+
 /// The step shader: the f64 bond law and contact law, then the step, contact and wall
 /// kernels.
 pub fn step_shader_source() -> String {
@@ -312,6 +332,8 @@ pub struct GpuBackend {
     times: PhaseTimes,
     /// At the last read-back: the pairs with a separating-plane witness, and all pairs.
     witnessed: (usize, usize),
+    /// Workgroups per row of a dispatch ([`MAX_GROUPS_X`]; smaller in tests).
+    row: u32,
 }
 
 /// The device buffers of one world revision.
@@ -337,6 +359,8 @@ struct Resources {
     n_wpairs: usize,
     /// The steps one wall table holds.
     table_steps: u64,
+    /// Workgroups per row of a dispatch (`dispatch`).
+    row: u32,
 }
 
 impl Resources {
@@ -500,6 +524,7 @@ impl GpuBackend {
             synced: None,
             times: PhaseTimes::default(),
             witnessed: (0, 0),
+            row: MAX_GROUPS_X,
         })
     }
 
@@ -515,6 +540,16 @@ impl GpuBackend {
     /// never changes a contact.
     pub fn witnessed_pairs(&self) -> (usize, usize) {
         self.witnessed
+    }
+
+    /// Dispatches in rows of `groups` workgroups from the next upload on (normally
+    /// 65,535, the most every adapter allows per dimension, so that only a list of more
+    /// than 4,194,240 items is cut into rows). For tests: a small row sends every kernel
+    /// through the row path on a small world.
+    #[doc(hidden)]
+    pub fn set_dispatch_row(&mut self, groups: u32) {
+        self.row = groups.clamp(1, MAX_GROUPS_X);
+        self.synced = None;
     }
 
     /// Per-kernel device times (s per dispatch) on `world`'s current state: each kernel
@@ -574,7 +609,7 @@ impl GpuBackend {
                 pass.set_bind_group(0, &res.bind_group, &[]);
                 pass.set_pipeline(&self.pipelines[kernel(name)]);
                 for _ in 0..dispatches.max(1) {
-                    pass.dispatch_workgroups(n, 1, 1);
+                    dispatch(&mut pass, n, res.row);
                 }
             }
             self.queue.submit([encoder.finish()]);
@@ -809,6 +844,7 @@ impl GpuBackend {
             tri_cap,
             n_wpairs,
             table_steps,
+            row: self.row,
         };
         // The gather lists of the uploaded pair list.
         self.queue
@@ -823,7 +859,7 @@ impl GpuBackend {
                 ("adj_sort", groups(n)),
             ] {
                 pass.set_pipeline(&pipes[kernel(name)]);
-                pass.dispatch_workgroups(g, 1, 1);
+                dispatch(pass, g, res.row);
             }
             record_trefs(pass, pipes, &res);
         });
@@ -1051,7 +1087,7 @@ impl GpuBackend {
                         ("wall_scan", 1),
                     ] {
                         pass.set_pipeline(&pipes[kernel(name)]);
-                        pass.dispatch_workgroups(g, 1, 1);
+                        dispatch(pass, g, res.row);
                     }
                 });
                 let c = self.control_words(&res)?;
@@ -1090,7 +1126,7 @@ impl GpuBackend {
                     ("rebuild_finish", groups(n)),
                 ] {
                     pass.set_pipeline(&pipes[kernel(name)]);
-                    pass.dispatch_workgroups(g, 1, 1);
+                    dispatch(pass, g, res.row);
                 }
                 record_trefs(pass, pipes, &res);
                 // The rest of the step (its drift and pose are done).
@@ -1101,7 +1137,7 @@ impl GpuBackend {
                         step_groups(&res, name)
                     };
                     pass.set_pipeline(&pipes[kernel(name)]);
-                    pass.dispatch_workgroups(g, 1, 1);
+                    dispatch(pass, g, res.row);
                 }
             });
             res.n_pairs = self.control_words(&res)?[8] as usize;
@@ -1170,7 +1206,7 @@ impl GpuBackend {
                 for _ in 0..batch {
                     for name in step_kernels(res, 0) {
                         pass.set_pipeline(&pipes[kernel(name)]);
-                        pass.dispatch_workgroups(step_groups(res, name), 1, 1);
+                        dispatch(pass, step_groups(res, name), res.row);
                     }
                 }
             });
@@ -1363,7 +1399,7 @@ fn record_trefs(
             _ => groups(res.n_tris),
         };
         pass.set_pipeline(&pipes[kernel(name)]);
-        pass.dispatch_workgroups(g, 1, 1);
+        dispatch(pass, g, res.row);
     }
 }
 

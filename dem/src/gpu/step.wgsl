@@ -79,6 +79,12 @@ const WHY_PENDING: u32 = 8u;    // a face broke in the step before
 const WHY_AMBIGUOUS: u32 = 16u; // the Verlet check within round-off of half the skin
 const WHY_OVERFLOW: u32 = 32u;  // a pair has more feature contacts than the device keeps
 
+// The flat index of an invocation of a 64-wide kernel dispatched as rows of workgroups
+// (`gpu/mod.rs`'s `dispatch`: more than 65,535 workgroups go in rows of 65,535).
+fn flat(g: vec3<u32>, n: vec3<u32>) -> u32 {
+    return g.x + g.y * n.x * 64u;
+}
+
 @group(0) @binding(0) var<storage, read> params: Params;
 @group(0) @binding(1) var<storage, read_write> bodies: array<Body>;
 @group(0) @binding(2) var<storage, read> faces: array<Face>;
@@ -246,7 +252,9 @@ fn latch(why: u32) {
 // Half kick with the last forces, drift, free rotation, ω; the NaN/domain guard and the
 // Verlet check of the new poses (what the CPU would rebuild for latches instead).
 @compute @workgroup_size(64)
-fn kick_drift(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn kick_drift(@builtin(global_invocation_id) gid_in: vec3<u32>,
+        @builtin(num_workgroups) nwg: vec3<u32>) {
+    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
     let i = gid.x;
     // Not `latched()`: a latch of this very step must not stop the other bodies' drift
     // (the host may rebuild and finish the step).
@@ -324,7 +332,9 @@ fn kick_drift(@builtin(global_invocation_id) gid: vec3<u32>) {
 // One face bond: its three node springs through the law, the forces on its two elements
 // (world frame, torques about the centres), its energy and events.
 @compute @workgroup_size(64)
-fn bond_faces(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn bond_faces(@builtin(global_invocation_id) gid_in: vec3<u32>,
+        @builtin(num_workgroups) nwg: vec3<u32>) {
+    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
     let f = gid.x;
     if (f >= params.n_faces || latched()) {
         return;
@@ -407,7 +417,9 @@ fn bond_faces(@builtin(global_invocation_id) gid: vec3<u32>) {
 // its bond forces added in face order
 // (the CPU's sequential sums, no float atomics), the second half kick and ω.
 @compute @workgroup_size(64)
-fn gather_kick(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn gather_kick(@builtin(global_invocation_id) gid_in: vec3<u32>,
+        @builtin(num_workgroups) nwg: vec3<u32>) {
+    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
     let i = gid.x;
     if (i >= params.n_bodies || latched()) {
         return;
@@ -482,7 +494,9 @@ fn in_grid(i: u32) -> bool {
 }
 
 @compute @workgroup_size(64)
-fn grid_clear(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn grid_clear(@builtin(global_invocation_id) gid_in: vec3<u32>,
+        @builtin(num_workgroups) nwg: vec3<u32>) {
+    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
     if (gid.x <= params.grid_mask) {
         atomicStore(&grid[gid.x], NONE);
     }
@@ -492,7 +506,9 @@ fn grid_clear(@builtin(global_invocation_id) gid: vec3<u32>) {
 }
 
 @compute @workgroup_size(64)
-fn grid_insert(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn grid_insert(@builtin(global_invocation_id) gid_in: vec3<u32>,
+        @builtin(num_workgroups) nwg: vec3<u32>) {
+    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
     let i = gid.x;
     if (!in_grid(i)) {
         return;
@@ -522,7 +538,9 @@ fn bonded(i: u32, j: u32) -> bool {
 // The end of a rebuild: the new Verlet reference; the latch, halt and pending rebuild
 // cleared, so the host can finish the step.
 @compute @workgroup_size(64)
-fn rebuild_finish(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn rebuild_finish(@builtin(global_invocation_id) gid_in: vec3<u32>,
+        @builtin(num_workgroups) nwg: vec3<u32>) {
+    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
     let i = gid.x;
     if (i == 0u) {
         atomicStore(&control[C_LATCH_STEP], NONE);
