@@ -23,7 +23,9 @@
 #    then `--scaling` on both backends: time per step
 #    of the bonded-pairs bed at about 1e3, 1e4, 1e5 and 1e6 elements (the per-step
 #    overhead is its floor at small counts);
-# 4. writes the adapter, the parity results and every figure into OUT.json.
+# 4. writes the adapter, the parity results and every figure into OUT.json (a bench that
+#    fails is listed under bench_failures, and the others still run), and every log into
+#    OUT.log beside it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out="${1:-device-bench.json}"
@@ -80,23 +82,45 @@ else
 fi
 cat "$log/parity.txt" >&2
 
+# Each bench on its own: one that fails (no adapter, a refused bed) is recorded, and the
+# others still run.
+bench_failures=()
+bench() {
+  local name="$1"
+  shift
+  local rc=0
+  "$bin" bench "$@" >"$log/$name.txt" 2>"$log/$name.err" || rc=$?
+  if [ "$rc" -ne 0 ]; then
+    bench_failures+=("$name (rc $rc): $(tail -1 "$log/$name.err")")
+  fi
+}
 echo "== bench --backend gpu" >&2
-"$bin" bench --backend gpu --bonded 10 --steps 20 >"$log/gpu-small.txt"
-"$bin" bench --backend gpu --rocks 0 --bonded "$large" --steps 20 >"$log/gpu-large.txt"
+bench gpu-small --backend gpu --bonded 10 --steps 20
+bench gpu-large --backend gpu --rocks 0 --bonded "$large" --steps 20
 echo "== bench --backend cpu (bonded beds only, all cores)" >&2
-"$bin" bench --backend cpu --threads 0 --cubes 1 --hulls 1 --bonded 10 --steps 20 >"$log/cpu-small.txt"
-"$bin" bench --backend cpu --threads 0 --cubes 1 --hulls 1 --rocks 0 --bonded "$large" --steps 2 >"$log/cpu-large.txt"
+bench cpu-small --backend cpu --threads 0 --cubes 1 --hulls 1 --bonded 10 --steps 20
+bench cpu-large --backend cpu --threads 0 --cubes 1 --hulls 1 --rocks 0 --bonded "$large" --steps 2
 echo "== bench --scaling (time per step from 1e3 to 1e6 elements, both backends)" >&2
-"$bin" bench --backend gpu --scaling --cubes 1 --hulls 1 --rocks 0 --bonded 0 --steps 20 >"$log/gpu-scaling.txt"
-"$bin" bench --backend cpu --scaling --threads 0 --cubes 1 --hulls 1 --rocks 0 --bonded 0 --steps 20 >"$log/cpu-scaling.txt"
+bench gpu-scaling --backend gpu --scaling --cubes 1 --hulls 1 --rocks 0 --bonded 0 --steps 20
+bench cpu-scaling --backend cpu --scaling --threads 0 --cubes 1 --hulls 1 --rocks 0 --bonded 0 --steps 20
 cat "$log"/gpu-*.txt "$log"/cpu-*.txt >&2
+printf '%s\n' "${bench_failures[@]}" >"$log/failures.txt"
+# Every log in one file beside OUT.json (the device tool brings back at most 8 files).
+for f in gpu parity gpu-small gpu-large cpu-small cpu-large gpu-scaling cpu-scaling; do
+  for ext in txt err; do
+    [ -s "$log/$f.$ext" ] && { echo "==== $f.$ext"; cat "$log/$f.$ext"; }
+  done
+done >"${out%.json}.log"
 
 python3 - "$log" "$out" "$parity_rc" "$start" <<'EOF'
 import json, re, sys, time, pathlib
 log, out, parity_rc, start = pathlib.Path(sys.argv[1]), sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
+def text(name):
+    f = log / name
+    return f.read_text() if f.exists() else ""
 def beds(name):
     rows = []
-    for line in (log / name).read_text().splitlines():
+    for line in text(name).splitlines():
         if "ms per dispatch:" in line and rows:
             # The kernel times of the bed on the line before.
             rows[-1]["ms_per_dispatch"] = {
@@ -115,12 +139,12 @@ def beds(name):
         if rest.startswith("refused:"):
             row["refused"] = rest[len("refused: "):]
         rows.append(row)
-    adapter = next((l.split(": ", 1)[1] for l in (log / name).read_text().splitlines()
+    adapter = next((l.split(": ", 1)[1] for l in text(name).splitlines()
                     if l.startswith("GPU adapter:")), None)
     return {"adapter": adapter, "beds": rows}
 def scaling(name):
     rows = []
-    for line in (log / name).read_text().splitlines():
+    for line in text(name).splitlines():
         m = re.match(r"\s*(\d+)\s+([\d.]+)\s+([\d.e+-]+)$", line)
         if m:
             rows.append({"elements": int(m.group(1)), "ms_per_step": float(m.group(2)),
@@ -146,9 +170,12 @@ result = {
     "cpu_large": beds("cpu-large.txt"),
     "gpu_time_per_step": scaling("gpu-scaling.txt"),
     "cpu_time_per_step": scaling("cpu-scaling.txt"),
+    "bench_failures": [l for l in (log / "failures.txt").read_text().splitlines() if l],
     "wall_s": int(time.time()) - start,
 }
 pathlib.Path(out).write_text(json.dumps(result, indent=2) + "\n")
 print(out)
 EOF
+# Fails where a parity test or a bench failed (OUT.json says which).
+[ "$parity_rc" -ne 0 ] || [ "${#bench_failures[@]}" -eq 0 ] || parity_rc=3
 exit "$parity_rc"

@@ -380,6 +380,8 @@ pub struct Throughput {
     pub phases: crate::PhaseTimes,
     /// Live feature contacts at the end (body-body, body-wall).
     pub contacts: (usize, usize),
+    /// Broad-phase rebuilds during the timed steps.
+    pub rebuilds: u64,
 }
 
 /// Advances `world` by `steps` steps and measures the throughput.
@@ -392,11 +394,13 @@ pub fn measure(
     steps: u64,
 ) -> Result<Throughput, DemError> {
     backend.reset_phase_times();
+    let rebuilds0 = world.state().events.rebuilds;
     let t = std::time::Instant::now();
     backend.advance(world, steps)?;
     let seconds = t.elapsed().as_secs_f64();
     let bodies = world.bodies().len();
     Ok(Throughput {
+        rebuilds: world.state().events.rebuilds - rebuilds0,
         bodies,
         steps,
         seconds,

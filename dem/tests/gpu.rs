@@ -345,6 +345,12 @@ fn colliding_bodies_match_the_cpu() {
     assert!(xi_max > 0.0, "and slide");
     assert_eq!(on_cpu.contact_counts().0, 0, "and separate");
     assert!(rebuilds >= 3, "several rebuilds: {rebuilds}");
+    // The device's rebuilds are timed apart from the rest of its advances.
+    let times = gpu.phase_times();
+    assert!(
+        times.broad_phase_s > 0.0 && times.integrate_s > 0.0,
+        "{times:?}"
+    );
     let moved = on_cpu.bodies().velocity[0] - start.bodies().velocity[0];
     assert!(moved.length() > 0.1, "the rock was struck: {moved}");
     let mut excluded = start.clone();

@@ -194,6 +194,20 @@ fn run_gpu(_: &BenchArgs) -> Result<()> {
     anyhow::bail!("this krossa was built without the `gpu` feature")
 }
 
+/// The device rebuilds of a GPU measurement and their host-timed cost (the rebuild's
+/// kernels, its control-block reads, the rest of that step).
+#[cfg(feature = "gpu")]
+fn rebuild_note(t: &scenes::Throughput) -> String {
+    if t.rebuilds == 0 {
+        return "no rebuild".into();
+    }
+    format!(
+        "{} rebuilds, {:.3} ms each",
+        t.rebuilds,
+        1e3 * t.phases.broad_phase_s / t.rebuilds as f64
+    )
+}
+
 /// The time of each kernel of the step per dispatch on `bed`'s state, one line.
 #[cfg(feature = "gpu")]
 fn print_kernel_times(gpu: &mut krossa_dem::GpuBackend, bed: &World, steps: u64) -> Result<()> {
@@ -236,12 +250,13 @@ fn run_gpu(args: &BenchArgs) -> Result<()> {
         let (witnessed, n_pairs) = gpu.witnessed_pairs();
         println!(
             "{name:<22} gpu  bodies {:>7}  {:>10.3e} element-steps/s  ({} steps in {:.3} s, \
-             contacts {} + {}, pairs {n_pairs} ({witnessed} with a separating witness), \
+             {}, contacts {} + {}, pairs {n_pairs} ({witnessed} with a separating witness), \
              dt {:.2e} s)",
             t.bodies,
             t.element_steps_per_s,
             t.steps,
             t.seconds,
+            rebuild_note(&t),
             t.contacts.0,
             t.contacts.1,
             bed.config().time_step_s
@@ -258,13 +273,14 @@ fn run_gpu(args: &BenchArgs) -> Result<()> {
     scenes::measure(&mut bed, &mut gpu, 2)?;
     let t = fastest(&mut bed, &mut gpu, 50 * args.steps, args.repeat)?;
     println!(
-        "{:<22} gpu  bodies {:>7}  {:>10.3e} element-steps/s  ({} steps in {:.3} s, one \
-         upload and one read-back per advance, dt {:.2e} s)",
+        "{:<22} gpu  bodies {:>7}  {:>10.3e} element-steps/s  ({} steps in {:.3} s, {}, \
+         one upload and one read-back per advance, dt {:.2e} s)",
         "bonded pairs bed",
         t.bodies,
         t.element_steps_per_s,
         t.steps,
         t.seconds,
+        rebuild_note(&t),
         bed.config().time_step_s
     );
     print_kernel_times(&mut gpu, &bed, args.steps)?;

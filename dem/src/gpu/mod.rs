@@ -319,8 +319,10 @@ pub struct GpuAdapterInfo {
 }
 
 /// The GPU backend (wgpu): see the module docs for what it steps on the device and what
-/// it refuses. Its [`Backend::phase_times`] count the whole advance (upload, kernels,
-/// control polls, read-back) as `integrate_s`; per-kernel times: [`Self::kernel_times`].
+/// it refuses. Its [`Backend::phase_times`] count the device rebuilds (host-timed: the
+/// rebuild's kernels, its two control-block reads and the rest of that step) as
+/// `broad_phase_s` and the rest of the advance (upload, kernels, control polls,
+/// read-back) as `integrate_s`; per-kernel times: [`Self::kernel_times`].
 pub struct GpuBackend {
     device: wgpu::Device,
     queue: wgpu::Queue,
@@ -1241,7 +1243,9 @@ impl GpuBackend {
                 )));
             }
             if why & 16 == 0 {
+                let t_rebuild = std::time::Instant::now();
                 self.rebuild()?;
+                self.times.broad_phase_s += t_rebuild.elapsed().as_secs_f64();
                 rebuilds += 1;
                 // The rebuild's wall reference: the walls at the rebuilt step.
                 let t = dt * at as f64;
@@ -1442,12 +1446,15 @@ impl Backend for GpuBackend {
             )));
         }
         let t0 = std::time::Instant::now();
+        let broad0 = self.times.broad_phase_s;
         self.sync(world)?;
         // Until the steps succeed, the device state is not trusted.
         self.synced = None;
         self.run(world, steps)?;
         self.synced = Some(world.mark_changed());
-        self.times.integrate_s += t0.elapsed().as_secs_f64();
+        // The rebuilds (timed as they ran) are `broad_phase_s`; the rest of the advance is
+        // `integrate_s`.
+        self.times.integrate_s += t0.elapsed().as_secs_f64() - (self.times.broad_phase_s - broad0);
         self.times.steps += steps;
         Ok(())
     }
