@@ -107,17 +107,11 @@ fn mat_rot(q: vec4<f64>, v: vec3<f64>) -> vec3<f64> {
     return cx * v.x + cy * v.y + cz * v.z;
 }
 
-// Per body: its core posed at the current pose (`PosedChunk::pose`).
-@compute @workgroup_size(64)
-fn pose_cores(@builtin(global_invocation_id) gid_in: vec3<u32>,
-        @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    let i = gid.x;
-    if (i >= params.n_bodies || halted()) {
-        return;
-    }
+// Body i's core posed at its pose b (`PosedChunk::pose`); called by `kick_drift` right
+// after the drift, for every body (active or not), as the step's first use of the cores
+// comes after it.
+fn pose_body(i: u32, b: Body) {
     let c = core_of(i);
-    let b = bodies[i];
     let x = b.x.xyz;
     for (var k = 0u; k < c.nv; k += 1u) {
         posed[c.posed_at + k] = vec4<f64>(mat_rot(b.q, geo[c.geo_at + k].xyz) + x, 0.0);

@@ -11,16 +11,16 @@
 //! wear), and a control block. It uploads when the world's revision is not the one it
 //! stamped after its last [`Backend::advance`] (the wall sums and wear at every advance:
 //! taking a sample resets them in the world), records all the steps of an advance as
-//! compute dispatches (ten kernels per step, six without walls; `step.wgsl`,
+//! compute dispatches (nine kernels per step, five without walls; `step.wgsl`,
 //! `contact.wgsl`, `wall.wgsl`),
 //! and reads back once, at the end of the advance (bodies, springs, face outputs, pairs
 //! and histories, wall pairs and sums, control block).
 //!
 //! **What runs on the device.** Each step: the half kick, drift and the
 //! Dullweber–Leimkuhler–McLachlan free rotation (`integrate.rs` line for line), ω, the NaN
-//! and domain guard and the Verlet check, exact as the CPU's (`kick_drift`); every core
-//! posed in the world frame (`pose_cores`, `PosedChunk::pose`); per candidate pair the
-//! narrow phase of dilated polyhedra (`contact_pairs`: `krossa_contact`'s `contacts_in`
+//! and domain guard and the Verlet check, exact as the CPU's, and every core posed in the
+//! world frame right after the drift (`kick_drift`; `PosedChunk::pose`); per candidate
+//! pair the narrow phase of dilated polyhedra (`contact_pairs`: `krossa_contact`'s `contacts_in`
 //! ported — separating face planes (the one found is kept with the pair, over rebuilds,
 //! as its witness: while every vertex of the other core stays beyond reach of that plane,
 //! the next steps test it alone and skip the pair, with the same result; see
@@ -165,7 +165,7 @@ use crate::{Backend, DemError, PhaseTimes, World};
 
 /// The kernels of `step.wgsl` and `contact.wgsl`, in source order (the order naga lists
 /// them): dispatched by name through [`kernel`].
-const KERNELS: [&str; 34] = [
+const KERNELS: [&str; 33] = [
     "kick_drift",
     "bond_faces",
     "gather_kick",
@@ -173,7 +173,6 @@ const KERNELS: [&str; 34] = [
     "grid_clear",
     "grid_insert",
     "rebuild_finish",
-    "pose_cores",
     "contact_pairs",
     "pair_count",
     "scan_counts",
@@ -202,9 +201,8 @@ const KERNELS: [&str; 34] = [
     "tref_sort",
 ];
 /// One step's kernels, in dispatch order.
-const STEP: [&str; 10] = [
+const STEP: [&str; 9] = [
     "kick_drift",
-    "pose_cores",
     "contact_pairs",
     "wall_contacts",
     "bond_faces",
@@ -1132,7 +1130,7 @@ impl GpuBackend {
                 }
                 record_trefs(pass, pipes, &res);
                 // The rest of the step (its drift and pose are done).
-                for name in step_kernels(&res, 2) {
+                for name in step_kernels(&res, 1) {
                     let g = if name == "contact_pairs" {
                         gc
                     } else {

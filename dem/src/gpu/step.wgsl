@@ -249,8 +249,9 @@ fn latch(why: u32) {
 
 // ---- kernels, in step order ----
 
-// Half kick with the last forces, drift, free rotation, ω; the NaN/domain guard and the
-// Verlet check of the new poses (what the CPU would rebuild for latches instead).
+// Half kick with the last forces, drift, free rotation, ω, the core posed in the world
+// frame; the NaN/domain guard and the Verlet check of the new poses (what the CPU would
+// rebuild for latches instead).
 @compute @workgroup_size(64)
 fn kick_drift(@builtin(global_invocation_id) gid_in: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
@@ -284,6 +285,8 @@ fn kick_drift(@builtin(global_invocation_id) gid_in: vec3<u32>,
     }
     b.w = vec4<f64>(angular_velocity(b.q, b.l.xyz, inertia), 0.0);
     bodies[i] = b;
+    // The pose is final here (the guards below change no position or orientation).
+    pose_body(i, b);
     if (!is_active) {
         return;
     }
