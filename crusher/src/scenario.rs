@@ -246,8 +246,9 @@ pub struct FreeRockTrial {
 }
 
 impl FreeRockTrial {
-    /// Steps of the trial: at the paper's 5e-7 s (47 × its estimate) its 123-element rocks
-    /// break 14–29 faces in 10,000 steps (5 ms); at 1e-7 s none.
+    /// Steps of the trial: at the paper's 5e-7 s (47 × its estimate) the first
+    /// 123-element rock reaches 165 onsets and breaks 14 faces in these 20,000 steps
+    /// (10 ms); at 2e-7 and 1e-7 s it keeps every bond.
     pub const STEPS: u64 = 20_000;
 
     /// Whether the rock broke or blew up on its own.

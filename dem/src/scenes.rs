@@ -262,8 +262,8 @@ pub const PAPER_CHAMBER_ROCKS: usize = 140;
 /// and 123 elements: about 17,220 elements (the mesher meets a count within ±10 %).
 ///
 /// # Errors
-/// A shape the mesher cannot bring to `elements` (each of the four shapes is drawn from
-/// up to 8 seeds), construction errors.
+/// Fewer than four shapes the mesher can bring to `elements` among the rocks of seeds 1
+/// to 32, construction errors.
 pub fn rock_bed(rocks: usize, elements: usize) -> Result<World, DemError> {
     use krossa_geometry::{MeshOptions, RockShape, generate_rock, mesh_convex_to_count};
     let r = 5e-4;

@@ -232,11 +232,9 @@ fn run_gpu(args: &BenchArgs) -> Result<()> {
     let mut tetrahedra = scenes::tetrahedra_bed(args.cubes, 0.01)?;
     let mut icosahedra = scenes::hull_bed(args.hulls, 0.03, 1)?;
     scenes::settle(&mut icosahedra, &mut CpuBackend::new(0)?, 0.1)?;
-    let mut rocks = if args.rocks > 0 {
-        Some(scenes::rock_bed(args.rocks, args.rock_elements)?)
-    } else {
-        None
-    };
+    let mut rocks = (args.rocks > 0)
+        .then(|| scenes::rock_bed(args.rocks, args.rock_elements))
+        .transpose()?;
     let mut beds = vec![
         ("tetrahedra bed", &mut tetrahedra, args.steps),
         ("icosahedra bed", &mut icosahedra, 50 * args.steps),

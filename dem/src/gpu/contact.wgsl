@@ -562,10 +562,9 @@ fn old_spring(n_old: u32, key: vec2<u32>) -> vec3<f64> {
 }
 
 @compute @workgroup_size(64)
-fn contact_pairs(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn contact_pairs(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    let p = gid.x;
+    let p = flat(gid, nwg);
     if (p >= atomicLoad(&control[C_NPAIRS]) || latched()) {
         return;
     }
@@ -704,10 +703,9 @@ fn candidates_of(i: u32, write: bool, at: u32) -> u32 {
 }
 
 @compute @workgroup_size(64)
-fn pair_count(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn pair_count(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    let i = gid.x;
+    let i = flat(gid, nwg);
     if (i >= params.n_bodies) {
         return;
     }
@@ -761,10 +759,9 @@ fn scan_counts(@builtin(local_invocation_index) t: u32) {
 
 // Per body: its candidates written at its prefix, sorted by j (`sphere_pairs`' order).
 @compute @workgroup_size(64)
-fn pair_fill(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn pair_fill(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    let i = gid.x;
+    let i = flat(gid, nwg);
     if (i >= params.n_bodies || !in_grid(i)) {
         return;
     }
@@ -785,10 +782,9 @@ fn pair_fill(@builtin(global_invocation_id) gid_in: vec3<u32>,
 // Per candidate: kept where the cores, both radii grown by half the skin, have a contact
 // (`rebuild`'s `near`).
 @compute @workgroup_size(64)
-fn pair_near(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn pair_near(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    let c = gid.x;
+    let c = flat(gid, nwg);
     if (c >= atomicLoad(&control[C_CANDIDATES])) {
         return;
     }
@@ -814,10 +810,9 @@ fn scan_keep(@builtin(local_invocation_index) t: u32) {
 // Per kept candidate: the new pair at its prefix, with the history of the same pair in
 // the old list (binary search: both lists are sorted), as `PairHistory::rebuild`.
 @compute @workgroup_size(64)
-fn pair_compact(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn pair_compact(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    let c = gid.x;
+    let c = flat(gid, nwg);
     if (c >= atomicLoad(&control[C_CANDIDATES])) {
         return;
     }
@@ -873,10 +868,9 @@ fn pairs_commit() {
 
 // The gather lists of the current pair list (at the upload and after each rebuild).
 @compute @workgroup_size(64)
-fn adj_clear(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn adj_clear(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    let i = gid.x;
+    let i = flat(gid, nwg);
     if (i <= params.n_bodies) {
         sstore(s_adjn() + i, 0u);
     }
@@ -886,10 +880,9 @@ fn adj_clear(@builtin(global_invocation_id) gid_in: vec3<u32>,
 }
 
 @compute @workgroup_size(64)
-fn adj_count(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn adj_count(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    let p = gid.x;
+    let p = flat(gid, nwg);
     if (p < atomicLoad(&control[C_NPAIRS])) {
         atomicAdd(&scratch[s_adjn() + pairs[p].y], 1u);
     }
@@ -901,10 +894,9 @@ fn scan_adj(@builtin(local_invocation_index) t: u32) {
 }
 
 @compute @workgroup_size(64)
-fn adj_fill(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn adj_fill(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    let p = gid.x;
+    let p = flat(gid, nwg);
     if (p < atomicLoad(&control[C_NPAIRS])) {
         let j = pairs[p].y;
         let k = atomicAdd(&scratch[s_adjc() + j], 1u);
@@ -915,10 +907,9 @@ fn adj_fill(@builtin(global_invocation_id) gid_in: vec3<u32>,
 // Per body: its second-side pairs sorted (pair order), and the first of its first-side
 // pairs (lower bound in the sorted list).
 @compute @workgroup_size(64)
-fn adj_sort(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn adj_sort(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    let i = gid.x;
+    let i = flat(gid, nwg);
     let n_pairs = atomicLoad(&control[C_NPAIRS]);
     if (i == 0u) {
         sstore(s_first() + params.n_bodies, n_pairs);

@@ -690,17 +690,19 @@ pub(super) fn wall_table_step(
     posed: &mut [PosedWall],
     out: &mut Bytes,
 ) {
-    for (wall, p) in world.walls.iter().zip(posed.iter_mut()) {
-        wall.pose_at(t, p);
-    }
-    let moved = posed
-        .iter()
-        .zip(reference)
-        .map(|(p, r)| max_displacement(r, &p.vertices))
-        .fold(0.0, f64::max);
-    out.vec4(DVec3::new(moved, 0.0, 0.0), 0.0);
-    for (wall, p) in world.walls.iter().zip(posed.iter()) {
-        let motion = wall.placement(t).motion;
+    // The largest displacement goes first; it is known once every wall is posed.
+    let moved_at = out.0.len();
+    out.vec4(DVec3::ZERO, 0.0);
+    let mut moved = 0.0f64;
+    for (w, (wall, p)) in world.walls.iter().zip(posed.iter_mut()).enumerate() {
+        // One placement per wall and step: the pose (`Wall::pose_at`), the reference
+        // point's motion and the grid's frame.
+        let pl = wall.placement(t);
+        wall.mesh.pose_into(pl.rotation, pl.translation, p);
+        if let Some(r) = reference.get(w) {
+            moved = moved.max(max_displacement(r, &p.vertices));
+        }
+        let motion = pl.motion;
         out.vec4(motion.position, wall.dilation_radius_m);
         out.vec4(motion.velocity, 0.0);
         out.vec4(motion.angular_velocity, 0.0);
@@ -721,12 +723,12 @@ pub(super) fn wall_table_step(
             out.vec4(into[1], 0.0);
         }
         // The placement, for the triangle grid's rest-frame query.
-        let pl = wall.placement(t);
         let r = DMat3::from_quat(pl.rotation);
         for k in 0..3 {
             out.vec4(r.col(k), pl.translation[k]);
         }
     }
+    out.0[moved_at..moved_at + 8].copy_from_slice(&moved.to_le_bytes());
 }
 
 /// The world's wall-pair list, histories and candidate triangles as the `wpairs`,

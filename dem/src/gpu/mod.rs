@@ -20,8 +20,8 @@
 //! Dullweber–Leimkuhler–McLachlan free rotation (`integrate.rs` line for line), ω, the NaN
 //! and domain guard and the Verlet check, exact as the CPU's, and every core posed in the
 //! world frame right after the drift (`kick_drift`; `PosedChunk::pose`); per candidate
-//! pair the narrow phase of dilated polyhedra (`contact_pairs`: `krossa_contact`'s `contacts_in`
-//! ported — separating face planes (the one found is kept with the pair, over rebuilds,
+//! pair the narrow phase of dilated polyhedra (`contact_pairs`: `krossa_contact`'s
+//! `contacts_in` ported — separating face planes (the one found is kept with the pair, over rebuilds,
 //! as its witness: while every vertex of the other core stays beyond reach of that plane,
 //! the next steps test it alone and skip the pair, with the same result; see
 //! [`GpuBackend::witnessed_pairs`]), vertex-core contacts by the closest-feature search,
@@ -278,9 +278,10 @@ fn groups(n: usize) -> u32 {
 const MAX_GROUPS_X: u32 = 65_535;
 
 /// Dispatches `g` workgroups of the pass's kernel: in one row up to `row` (the backend's
-/// [`MAX_GROUPS_X`]), in rows of that many beyond (a million-body world's pair list needs more than 4,194,240
-/// invocations). The kernels take the flat index (`step.wgsl`'s `flat`) and ignore the
-/// invocations past their count, as they do in a row's last workgroup.
+/// [`MAX_GROUPS_X`]), in rows of that many beyond (a million-body world's pair list needs
+/// more than 4,194,240 invocations). The kernels take the flat index (`step.wgsl`'s
+/// `flat`) and ignore the invocations past their count, as they do in a row's last
+/// workgroup.
 fn dispatch(pass: &mut wgpu::ComputePass<'_>, g: u32, row: u32) {
     if g <= row {
         pass.dispatch_workgroups(g, 1, 1);

@@ -253,10 +253,9 @@ fn latch(why: u32) {
 // frame; the NaN/domain guard and the Verlet check of the new poses (what the CPU would
 // rebuild for latches instead).
 @compute @workgroup_size(64)
-fn kick_drift(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn kick_drift(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    let i = gid.x;
+    let i = flat(gid, nwg);
     // Not `latched()`: a latch of this very step must not stop the other bodies' drift
     // (the host may rebuild and finish the step).
     if (halted()) {
@@ -335,10 +334,9 @@ fn kick_drift(@builtin(global_invocation_id) gid_in: vec3<u32>,
 // One face bond: its three node springs through the law, the forces on its two elements
 // (world frame, torques about the centres), its energy and events.
 @compute @workgroup_size(64)
-fn bond_faces(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn bond_faces(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    let f = gid.x;
+    let f = flat(gid, nwg);
     if (f >= params.n_faces || latched()) {
         return;
     }
@@ -420,10 +418,9 @@ fn bond_faces(@builtin(global_invocation_id) gid_in: vec3<u32>,
 // its bond forces added in face order
 // (the CPU's sequential sums, no float atomics), the second half kick and ω.
 @compute @workgroup_size(64)
-fn gather_kick(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn gather_kick(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    let i = gid.x;
+    let i = flat(gid, nwg);
     if (i >= params.n_bodies || latched()) {
         return;
     }
@@ -497,22 +494,21 @@ fn in_grid(i: u32) -> bool {
 }
 
 @compute @workgroup_size(64)
-fn grid_clear(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn grid_clear(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    if (gid.x <= params.grid_mask) {
-        atomicStore(&grid[gid.x], NONE);
+    let k = flat(gid, nwg);
+    if (k <= params.grid_mask) {
+        atomicStore(&grid[k], NONE);
     }
-    if (gid.x == 0u) {
+    if (k == 0u) {
         atomicStore(&control[C_CANDIDATES], 0u);
     }
 }
 
 @compute @workgroup_size(64)
-fn grid_insert(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn grid_insert(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    let i = gid.x;
+    let i = flat(gid, nwg);
     if (!in_grid(i)) {
         return;
     }
@@ -541,10 +537,9 @@ fn bonded(i: u32, j: u32) -> bool {
 // The end of a rebuild: the new Verlet reference; the latch, halt and pending rebuild
 // cleared, so the host can finish the step.
 @compute @workgroup_size(64)
-fn rebuild_finish(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn rebuild_finish(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    let i = gid.x;
+    let i = flat(gid, nwg);
     if (i == 0u) {
         atomicStore(&control[C_LATCH_STEP], NONE);
         atomicStore(&control[C_LATCH_WHY], 0u);

@@ -345,10 +345,9 @@ fn wall_narrow(c: Core, r_a: f64, wl: Wall, sb: u32, t0: u32, nt: u32, r_w: f64)
 // ---- each step: the narrow phase and the wall law per wall pair ----
 
 @compute @workgroup_size(64)
-fn wall_contacts(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn wall_contacts(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    let p = gid.x;
+    let p = flat(gid, nwg);
     if (p >= atomicLoad(&control[C_NWPAIRS]) || latched()) {
         return;
     }
@@ -451,10 +450,9 @@ fn first_tri(wl: Wall) -> u32 {
 
 // Per (chunk, wall): the force on the wall and the moment on it over the chunk's pairs.
 @compute @workgroup_size(64)
-fn wall_partial(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn wall_partial(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    let g = gid.x;
+    let g = flat(gid, nwg);
     if (g >= W_CHUNKS * params.n_walls || latched()) {
         return;
     }
@@ -486,10 +484,9 @@ fn wall_partial(@builtin(global_invocation_id) gid_in: vec3<u32>,
 // pairs that can put a contact on it (`tri_refs`, in list order) and their contacts in
 // order: exactly the CPU's sums (the same terms added in the same order).
 @compute @workgroup_size(64)
-fn wall_tri_sums(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn wall_tri_sums(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    let g = gid.x;
+    let g = flat(gid, nwg);
     if (g >= n_tris() || latched()) {
         return;
     }
@@ -534,10 +531,9 @@ fn wall_tri_sums(@builtin(global_invocation_id) gid_in: vec3<u32>,
 // Per wall (one invocation each): its load (force, moment about its reference point) as
 // the sum of its chunk sums, and its sample sums.
 @compute @workgroup_size(64)
-fn wall_reduce(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn wall_reduce(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    let w = gid.x;
+    let w = flat(gid, nwg);
     if (w >= params.n_walls || latched()) {
         return;
     }
@@ -716,10 +712,9 @@ fn wall_candidates(i: u32, write: bool) -> vec2<u32> {
 }
 
 @compute @workgroup_size(64)
-fn wall_count(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn wall_count(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    let i = gid.x;
+    let i = flat(gid, nwg);
     if (i >= params.n_bodies) {
         return;
     }
@@ -744,10 +739,9 @@ fn wall_scan(@builtin(local_invocation_index) t: u32) {
 }
 
 @compute @workgroup_size(64)
-fn wall_fill(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn wall_fill(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    let i = gid.x;
+    let i = flat(gid, nwg);
     if (i < params.n_bodies && in_grid(i)) {
         _ = wall_candidates(i, true);
     }
@@ -791,10 +785,9 @@ fn tref_add(g: u32, p: u32, write: bool) {
 }
 
 @compute @workgroup_size(64)
-fn tref_clear(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn tref_clear(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    let g = gid.x;
+    let g = flat(gid, nwg);
     if (g <= n_tris()) {
         sstore(s_tref_n() + g, 0u);
     }
@@ -804,11 +797,11 @@ fn tref_clear(@builtin(global_invocation_id) gid_in: vec3<u32>,
 }
 
 @compute @workgroup_size(64)
-fn tref_count(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn tref_count(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    if (gid.x < atomicLoad(&control[C_NWPAIRS])) {
-        tref_visit(gid.x, false);
+    let k = flat(gid, nwg);
+    if (k < atomicLoad(&control[C_NWPAIRS])) {
+        tref_visit(k, false);
     }
 }
 
@@ -818,20 +811,19 @@ fn tref_scan(@builtin(local_invocation_index) t: u32) {
 }
 
 @compute @workgroup_size(64)
-fn tref_fill(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn tref_fill(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    if (gid.x < atomicLoad(&control[C_NWPAIRS])) {
-        tref_visit(gid.x, true);
+    let k = flat(gid, nwg);
+    if (k < atomicLoad(&control[C_NWPAIRS])) {
+        tref_visit(k, true);
     }
 }
 
 // Per triangle: its references sorted (list order), so the sums run in the CPU's order.
 @compute @workgroup_size(64)
-fn tref_sort(@builtin(global_invocation_id) gid_in: vec3<u32>,
+fn tref_sort(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
-    let gid = vec3<u32>(flat(gid_in, nwg), 0u, 0u);
-    let g = gid.x;
+    let g = flat(gid, nwg);
     if (g >= n_tris()) {
         return;
     }
