@@ -151,6 +151,15 @@ impl Progress {
     }
 }
 
+/// Says on stderr what a run is stepped on ([`krossa_dem::Backend::describe`]) and what
+/// the user should know about it ([`krossa_dem::Backend::warning`]).
+pub fn announce_backend(backend: &dyn krossa_dem::Backend) {
+    eprintln!("backend: {}", backend.describe());
+    if let Some(w) = backend.warning() {
+        eprintln!("warning: {w}");
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

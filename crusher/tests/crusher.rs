@@ -249,16 +249,8 @@ fn feeder_rate_sector_determinism_and_resume() {
 /// largest, in the mantle's moment about its axis (a sum of near-cancelling terms).
 #[test]
 fn the_crusher_runs_the_same_on_the_gpu() {
-    let mut gpu = match GpuBackend::new() {
-        Ok(g) => g,
-        Err(e @ DemError::GpuUnavailable(_)) => {
-            if std::env::var("KROSSA_REQUIRE_GPU").is_ok_and(|v| v == "1") {
-                panic!("KROSSA_REQUIRE_GPU=1: a GPU adapter with SHADER_F64 must exist: {e}");
-            }
-            eprintln!("skipped: no GPU adapter ({e})");
-            return;
-        }
-        Err(e) => panic!("the GPU backend failed on an adapter that exists: {e}"),
+    let Some(mut gpu) = GpuBackend::for_test() else {
+        return;
     };
     let mut s = CrusherScenario::from_toml(DEMO).unwrap();
     s.duration_s = 0.49;

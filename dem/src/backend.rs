@@ -5,8 +5,9 @@
 //! backend (rayon) is the reference; the GPU backend (`GpuBackend`, wgpu, feature `gpu`)
 //! implements the same trait, keeps the state on the device between calls, and reads back
 //! only at the end of each `advance` (sampling boundaries), using the same laws (the WGSL
-//! twins next to the Rust ones in `krossa-fracture` and `krossa-contact`); what it does not
-//! implement yet it refuses with [`DemError::Unsupported`]. [`BackendKind`] names the two.
+//! twins next to the Rust ones in `krossa-fracture` and `krossa-contact`); what exceeds
+//! its fixed sizes it refuses with [`DemError::Unsupported`]. [`BackendKind`] names the
+//! two; [`Backend::describe`] and [`Backend::warning`] say what a run is stepped on.
 
 use crate::{DemError, World};
 
@@ -14,6 +15,15 @@ use crate::{DemError, World};
 pub trait Backend {
     /// Short name for reports ("cpu", "gpu").
     fn name(&self) -> &str;
+    /// What steps the world, for a run's log: the CPU's thread count, the GPU's adapter.
+    fn describe(&self) -> String {
+        self.name().to_owned()
+    }
+    /// What a user should know before a long run on this backend (the GPU backend on a
+    /// CPU adapter: correct, and slower than the CPU backend); `None` for nothing.
+    fn warning(&self) -> Option<String> {
+        None
+    }
     /// Advances `world` by `steps` time steps; the world's state is current on return.
     /// The world may have been changed since the last call (bodies added, a checkpoint
     /// restored) or be another world: a backend re-derives what it keeps whenever the
@@ -96,9 +106,10 @@ impl BackendKind {
 
 impl BackendKind {
     /// Whether a backend of this kind can start on `world`, before any output is
-    /// written: the CPU always; the GPU unless the world has what it does not implement
-    /// yet (walls, candidate pairs: `GpuBackend::unsupported`). A later step may still be
-    /// refused.
+    /// written: the CPU always; the GPU unless the world lacks a Verlet reference or has
+    /// too many bodies for u32 indices (`GpuBackend::unsupported`). A later step may still
+    /// be refused (a core over 64 vertices, a pair over 16 contacts, the adapter's
+    /// binding size).
     ///
     /// # Errors
     /// [`DemError::Unsupported`] naming what the GPU backend lacks;

@@ -9,9 +9,11 @@
 //! timers) is the backend's: [`CpuBackend`], the reference, owns it in its `cpu` module
 //! and re-derives it whenever the world was changed outside its steps or is another
 //! world. The GPU backend (`GpuBackend`, wgpu, default feature `gpu`) keeps its copy of the
-//! state on the device, runs the part of the step it implements there (integration, bond
-//! law, Verlet check, the rebuild's broad phase) and refuses the rest with
-//! [`DemError::Unsupported`]; [`BackendKind`] picks one by name.
+//! state on the device and runs the whole step there (integration, contacts with bodies
+//! and walls, bond law, wear, rebuilds), matching the CPU to round-off; it refuses with
+//! [`DemError::Unsupported`] only what exceeds its fixed sizes (cores over 64 vertices,
+//! pairs over 16 feature contacts, the adapter's binding limits); [`BackendKind`] picks
+//! one by name.
 //!
 //! Each element and each rigid rock is a rigid body (centre of mass x, velocity v,
 //! orientation q, body-frame angular momentum L_b, principal inertia I) whose core is a

@@ -8,7 +8,7 @@
 
 use glam::DVec3;
 use krossa_dem::scenes::bonded_pair;
-use krossa_dem::{Backend, CpuBackend, DemConfig, DemError, GpuBackend, World};
+use krossa_dem::{Backend, CpuBackend, DemConfig, GpuBackend, World};
 use krossa_fracture::{BondMaterial, SpringLaw};
 
 const R_D: f64 = 0.5e-3;
@@ -17,23 +17,7 @@ const RHO: f64 = 2700.0;
 /// The GPU backend, or `None` (with a message) where no adapter exists and
 /// `KROSSA_REQUIRE_GPU` is not set.
 fn gpu() -> Option<GpuBackend> {
-    match GpuBackend::new() {
-        Ok(g) => {
-            eprintln!("GPU adapter: {:?}", g.adapter());
-            Some(g)
-        }
-        Err(e @ DemError::GpuUnavailable(_)) => {
-            if std::env::var("KROSSA_REQUIRE_GPU").is_ok_and(|v| v == "1") {
-                panic!(
-                    "KROSSA_REQUIRE_GPU=1: a GPU adapter with SHADER_F64 must exist \
-                     (lavapipe: apt-get install mesa-vulkan-drivers): {e}"
-                );
-            }
-            eprintln!("skipped: no GPU adapter ({e})");
-            None
-        }
-        Err(e) => panic!("the GPU backend failed on an adapter that exists: {e}"),
-    }
+    GpuBackend::for_test()
 }
 
 fn law(beta_s: f64) -> SpringLaw {

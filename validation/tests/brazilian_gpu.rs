@@ -4,25 +4,12 @@
 
 mod common;
 
-use krossa_dem::{BackendKind, DemError, GpuBackend};
+use krossa_dem::{BackendKind, GpuBackend};
 use krossa_validation::run_brazilian;
 
 /// Whether a GPU adapter exists (panics where one must and does not).
 fn have_gpu() -> bool {
-    match GpuBackend::new() {
-        Ok(g) => {
-            eprintln!("GPU adapter: {:?}", g.adapter());
-            true
-        }
-        Err(e @ DemError::GpuUnavailable(_)) => {
-            if std::env::var("KROSSA_REQUIRE_GPU").is_ok_and(|v| v == "1") {
-                panic!("KROSSA_REQUIRE_GPU=1: a GPU adapter with SHADER_F64 must exist: {e}");
-            }
-            eprintln!("skipped: no GPU adapter ({e})");
-            false
-        }
-        Err(e) => panic!("the GPU backend failed on an adapter that exists: {e}"),
-    }
+    GpuBackend::for_test().is_some()
 }
 
 /// The tiny weak disc (72 elements, σ̄ = 1 MPa, C = 5 MPa; and with 3 rings, 162) through

@@ -339,6 +339,7 @@ pub fn run_scenario(
         .check(&world)
         .with_context(|| format!("{}: backend {}", scenario_path.display(), backend.name()))?;
     let mut cpu = backend.create(threads.unwrap_or(scenario.threads))?;
+    crate::progress::announce_backend(&*cpu);
     interrupt::install()?;
     let dir = RunDir::open(out, &world, &schedule, resume_time, ascii_vtu, "crusher")?;
     let mantle_header = format!("{}\n", krossa_loads::LOAD_COLUMNS.join(","));

@@ -355,6 +355,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
     kind.check(&world)
         .with_context(|| format!("{}: backend {}", args.scenario.display(), kind.name()))?;
     let mut cpu = kind.create(threads)?;
+    crate::progress::announce_backend(&*cpu);
     let out = &args.out;
     interrupt::install()?;
 

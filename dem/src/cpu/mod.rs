@@ -80,6 +80,11 @@ impl Backend for CpuBackend {
         "cpu"
     }
 
+    fn describe(&self) -> String {
+        let n = self.threads;
+        format!("cpu, {n} thread{}", if n == 1 { "" } else { "s" })
+    }
+
     fn advance(&mut self, world: &mut World, steps: u64) -> Result<(), DemError> {
         let (pool, s) = (&self.pool, &mut self.scratch);
         s.sync(world);

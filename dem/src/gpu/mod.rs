@@ -1,5 +1,6 @@
-//! The GPU backend (wgpu 30): the velocity-Verlet step on the device, for the part of the
-//! step it implements so far, and a clear refusal for the rest.
+//! The GPU backend (wgpu 30): the whole velocity-Verlet step on the device, in f64, the
+//! CPU reference's results to round-off, and a clear refusal of what exceeds its fixed
+//! sizes (see *What it refuses*).
 //!
 //! [`GpuBackend`] owns a wgpu device and, per world revision, the device buffers of the
 //! world's state: the bodies (pose, velocities, mass and inertia, last forces, ω, the
@@ -317,6 +318,13 @@ pub struct GpuAdapterInfo {
     pub device_type: String,
 }
 
+impl GpuAdapterInfo {
+    /// Whether the adapter runs on the CPU (lavapipe, llvmpipe, SwiftShader).
+    pub fn is_cpu(&self) -> bool {
+        self.device_type == "Cpu"
+    }
+}
+
 /// The GPU backend (wgpu): see the module docs for what it steps on the device and what
 /// it refuses. Its [`Backend::phase_times`] count the device rebuilds (host-timed: the
 /// rebuild's kernels, its two control-block reads and the rest of that step) as
@@ -398,6 +406,33 @@ impl GpuBackend {
     /// [`DemError::Gpu`] when the step shader does not build on it.
     pub fn new() -> Result<Self, DemError> {
         pollster::block_on(Self::new_async())
+    }
+
+    /// The backend for a test (this workspace's GPU tests share it): `None`, with a
+    /// message, where no adapter exists, unless `KROSSA_REQUIRE_GPU=1` (set by `.ci/run`).
+    ///
+    /// # Panics
+    /// Where `KROSSA_REQUIRE_GPU=1` and no adapter exists, saying one must; where the
+    /// backend fails on an adapter that exists.
+    #[doc(hidden)]
+    pub fn for_test() -> Option<Self> {
+        match Self::new() {
+            Ok(g) => {
+                eprintln!("GPU adapter: {:?}", g.adapter());
+                Some(g)
+            }
+            Err(e @ DemError::GpuUnavailable(_)) => {
+                if std::env::var("KROSSA_REQUIRE_GPU").is_ok_and(|v| v == "1") {
+                    panic!(
+                        "KROSSA_REQUIRE_GPU=1: a GPU adapter with SHADER_F64 must exist \
+                         (lavapipe: apt-get install mesa-vulkan-drivers): {e}"
+                    );
+                }
+                eprintln!("skipped: no GPU adapter ({e})");
+                None
+            }
+            Err(e) => panic!("the GPU backend failed on an adapter that exists: {e}"),
+        }
     }
 
     async fn new_async() -> Result<Self, DemError> {
@@ -1432,6 +1467,25 @@ fn step_groups(res: &Resources, name: &str) -> u32 {
 impl Backend for GpuBackend {
     fn name(&self) -> &str {
         "gpu"
+    }
+
+    fn describe(&self) -> String {
+        let a = &self.info;
+        format!("gpu on {} ({}, {})", a.name, a.backend, a.device_type)
+    }
+
+    fn warning(&self) -> Option<String> {
+        // Measured 2026-12-17, `krossa bench`, 2 cores, CPU backend (2 threads) against
+        // lavapipe, element-steps/s: tetrahedra bed 1.10e6 / 7.2e4, icosahedra bed
+        // 1.37e6 / 1.16e5, rock bed 2.48e6 / 5.5e5, bonded pairs 5.18e6 / 2.0e6.
+        self.info.is_cpu().then(|| {
+            format!(
+                "the GPU backend runs on {}, a CPU adapter (no GPU found): its results are \
+                 the CPU backend's, but it is slower (2 to 15 times on this project's \
+                 benchmark beds with lavapipe on 2 cores); --backend cpu is faster here",
+                self.info.name
+            )
+        })
     }
 
     fn advance(&mut self, world: &mut World, steps: u64) -> Result<(), DemError> {
