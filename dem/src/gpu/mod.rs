@@ -307,6 +307,64 @@ pub fn step_shader_source() -> String {
     s
 }
 
+/// An adapter as [`choose_adapter`] sees it.
+#[derive(Clone, Debug)]
+struct FoundAdapter {
+    name: String,
+    device_type: wgpu::DeviceType,
+    /// Whether it has [`wgpu::Features::SHADER_F64`].
+    f64: bool,
+}
+
+/// The index of the adapter the backend uses among `found`: of those whose name contains
+/// `wanted` (any case; all where `None`) and have 64-bit shader floats, the first of the
+/// best kind (discrete, integrated, virtual GPU, CPU, other). The error names what was
+/// asked and every adapter found, with its kind and whether it has f64.
+fn choose_adapter(found: &[FoundAdapter], wanted: Option<&str>) -> Result<usize, String> {
+    let rank = |t: wgpu::DeviceType| match t {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Cpu => 3,
+        wgpu::DeviceType::Other => 4,
+    };
+    let list = || {
+        found
+            .iter()
+            .map(|a| {
+                let f64 = if a.f64 { "f64" } else { "no f64" };
+                format!("{} ({:?}, {f64})", a.name, a.device_type)
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let wanted = wanted.map(str::trim).filter(|w| !w.is_empty());
+    let named =
+        |a: &FoundAdapter| wanted.is_none_or(|w| a.name.to_lowercase().contains(&w.to_lowercase()));
+    if let Some(w) = wanted
+        && !found.iter().any(named)
+    {
+        return Err(format!(
+            "WGPU_ADAPTER_NAME={w:?} names no adapter; adapters: {}",
+            list()
+        ));
+    }
+    found
+        .iter()
+        .enumerate()
+        .filter(|(_, a)| a.f64 && named(a))
+        .min_by_key(|(_, a)| rank(a.device_type))
+        .map(|(k, _)| k)
+        .ok_or_else(|| {
+            let among = wanted.map_or(String::new(), |w| format!(" named {w:?}"));
+            format!(
+                "no adapter{among} has 64-bit shader floats (SHADER_F64), which the GPU \
+                 backend needs; adapters: {}",
+                list()
+            )
+        })
+}
+
 /// What the chosen adapter is (for reports).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct GpuAdapterInfo {
@@ -397,12 +455,15 @@ const C_OVERFLOW_WPAIR: usize = 17;
 
 impl GpuBackend {
     /// A backend on the first adapter with 64-bit shader floats, preferring a discrete,
-    /// then an integrated GPU, then any (lavapipe on a machine without a GPU). Honours
-    /// `WGPU_BACKEND` and the other wgpu environment variables.
+    /// then an integrated GPU, then any (lavapipe on a machine without a GPU); with
+    /// `WGPU_ADAPTER_NAME` set, among the adapters whose name contains it (any case:
+    /// `WGPU_ADAPTER_NAME=llvmpipe` picks lavapipe beside a GPU). `WGPU_BACKEND`
+    /// (`vulkan`, `metal`, `dx12`, `gl`) limits the backends searched.
     ///
     /// # Errors
-    /// [`DemError::GpuUnavailable`] when no adapter exists, none has
-    /// [`wgpu::Features::SHADER_F64`], or the device cannot be created;
+    /// [`DemError::GpuUnavailable`] when no adapter exists, none (of those
+    /// `WGPU_ADAPTER_NAME` names) has [`wgpu::Features::SHADER_F64`], or the device
+    /// cannot be created; the message lists the adapters found;
     /// [`DemError::Gpu`] when the step shader does not build on it.
     pub fn new() -> Result<Self, DemError> {
         pollster::block_on(Self::new_async())
@@ -446,25 +507,19 @@ impl GpuBackend {
                     .into(),
             ));
         }
-        let rank = |t: wgpu::DeviceType| match t {
-            wgpu::DeviceType::DiscreteGpu => 0,
-            wgpu::DeviceType::IntegratedGpu => 1,
-            wgpu::DeviceType::VirtualGpu => 2,
-            wgpu::DeviceType::Cpu => 3,
-            wgpu::DeviceType::Other => 4,
-        };
-        let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
-        let Some(adapter) = adapters
-            .into_iter()
-            .filter(|a| a.features().contains(wgpu::Features::SHADER_F64))
-            .min_by_key(|a| rank(a.get_info().device_type))
-        else {
-            return Err(DemError::GpuUnavailable(format!(
-                "no adapter has 64-bit shader floats (SHADER_F64), which the GPU backend \
-                 needs; adapters: {}",
-                names.join(", ")
-            )));
-        };
+        let found: Vec<FoundAdapter> = adapters
+            .iter()
+            .map(|a| FoundAdapter {
+                name: a.get_info().name,
+                device_type: a.get_info().device_type,
+                f64: a.features().contains(wgpu::Features::SHADER_F64),
+            })
+            .collect();
+        let wanted = std::env::var("WGPU_ADAPTER_NAME").ok();
+        let pick = choose_adapter(&found, wanted.as_deref()).map_err(DemError::GpuUnavailable)?;
+        let adapter = adapters.into_iter().nth(pick).ok_or_else(|| {
+            DemError::GpuUnavailable("the chosen adapter vanished (internal)".into())
+        })?;
         let ai = adapter.get_info();
         let info = GpuAdapterInfo {
             name: ai.name.clone(),
@@ -1529,6 +1584,44 @@ mod wgsl_check;
 mod tests {
     use super::layout;
     use super::wgsl_check::validated;
+    use super::{FoundAdapter, choose_adapter};
+
+    #[test]
+    fn the_adapter_is_the_best_kind_with_f64_or_the_one_named() {
+        let a = |name: &str, device_type, f64| FoundAdapter {
+            name: name.into(),
+            device_type,
+            f64,
+        };
+        use wgpu::DeviceType::{Cpu, DiscreteGpu, IntegratedGpu};
+        let found = [
+            a("llvmpipe (LLVM 15.0.6, 256 bits)", Cpu, true),
+            a("Intel(R) UHD Graphics 770", IntegratedGpu, false),
+            a("NVIDIA H100 80GB HBM3", DiscreteGpu, true),
+            a("NVIDIA H100 80GB HBM3", DiscreteGpu, true),
+        ];
+        assert_eq!(choose_adapter(&found, None), Ok(2));
+        assert_eq!(choose_adapter(&found, Some("")), Ok(2));
+        assert_eq!(choose_adapter(&found, Some("LLVMpipe")), Ok(0));
+        assert_eq!(choose_adapter(&found, Some("h100")), Ok(2));
+        let e = choose_adapter(&found, Some("intel")).unwrap_err();
+        assert!(e.contains("no adapter named \"intel\" has 64-bit"), "{e}");
+        assert!(
+            e.contains("Intel(R) UHD Graphics 770 (IntegratedGpu, no f64)"),
+            "{e}"
+        );
+        let e = choose_adapter(&found, Some("radeon")).unwrap_err();
+        assert!(
+            e.starts_with("WGPU_ADAPTER_NAME=\"radeon\" names no adapter"),
+            "{e}"
+        );
+        assert!(
+            e.contains("llvmpipe (LLVM 15.0.6, 256 bits) (Cpu, f64)"),
+            "{e}"
+        );
+        let e = choose_adapter(&found[1..2], None).unwrap_err();
+        assert!(e.starts_with("no adapter has 64-bit"), "{e}");
+    }
 
     /// CPU-only: the step shader (the f64 bond and contact laws + `step.wgsl` +
     /// `contact.wgsl`) parses and validates with naga, has the entry points the backend
