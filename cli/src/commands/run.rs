@@ -69,7 +69,8 @@ pub struct RunArgs {
     #[arg(long)]
     pub ascii_vtu: bool,
     /// The backend that steps the run, `cpu` or `gpu` (overrides the scenario's
-    /// `backend`; the GPU backend refuses, naming it, what it does not implement yet).
+    /// `backend`; the run names it and the GPU's adapter on stderr; `WGPU_ADAPTER_NAME`
+    /// picks the adapter).
     #[arg(long)]
     pub backend: Option<BackendKind>,
 }

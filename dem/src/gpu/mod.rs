@@ -12,7 +12,7 @@
 //! wear), and a control block. It uploads when the world's revision is not the one it
 //! stamped after its last [`Backend::advance`] (the wall sums and wear at every advance:
 //! taking a sample resets them in the world), records all the steps of an advance as
-//! compute dispatches (nine kernels per step, five without walls; `step.wgsl`,
+//! compute dispatches (six kernels per step, four without walls; `step.wgsl`,
 //! `contact.wgsl`, `wall.wgsl`),
 //! and reads back once, at the end of the advance (bodies, springs, face outputs, pairs
 //! and histories, wall pairs and sums, control block).
@@ -166,11 +166,9 @@ use crate::{Backend, DemError, PhaseTimes, World};
 
 /// The kernels of `step.wgsl` and `contact.wgsl`, in source order (the order naga lists
 /// them): dispatched by name through [`kernel`].
-const KERNELS: [&str; 33] = [
+const KERNELS: [&str; 30] = [
     "kick_drift",
     "bond_faces",
-    "gather_kick",
-    "finish_step",
     "grid_clear",
     "grid_insert",
     "rebuild_finish",
@@ -188,8 +186,7 @@ const KERNELS: [&str; 33] = [
     "adj_fill",
     "adj_sort",
     "wall_contacts",
-    "wall_partial",
-    "wall_tri_sums",
+    "gather_sums",
     "wall_reduce",
     "wall_count",
     "wall_scan",
@@ -202,24 +199,16 @@ const KERNELS: [&str; 33] = [
     "tref_sort",
 ];
 /// One step's kernels, in dispatch order.
-const STEP: [&str; 9] = [
+const STEP: [&str; 6] = [
     "kick_drift",
     "contact_pairs",
     "wall_contacts",
     "bond_faces",
-    "gather_kick",
-    "wall_partial",
-    "wall_tri_sums",
+    "gather_sums",
     "wall_reduce",
-    "finish_step",
 ];
 /// The step's kernels that only walls need (not dispatched in a world without walls).
-const WALL_STEP: [&str; 4] = [
-    "wall_contacts",
-    "wall_partial",
-    "wall_tri_sums",
-    "wall_reduce",
-];
+const WALL_STEP: [&str; 2] = ["wall_contacts", "wall_reduce"];
 /// The chunks the wall-pair list is cut into for the loads (`wall.wgsl`'s `W_CHUNKS`,
 /// prepended to it by [`step_shader_source`]).
 const W_CHUNKS: usize = 256;
@@ -859,7 +848,11 @@ impl GpuBackend {
         };
         let cores = layout::cores(world).map_err(DemError::Unsupported)?;
         let n_pairs = st.pairs.pairs.len();
-        let cap = (2 * n_pairs).max(b.len()).max(64);
+        // Room for the current list twice over; a rebuild that finds more candidates grows
+        // the buffers (`grow`), so a world without pairs (a bed of bonded rocks) holds no
+        // histories: 512 bytes per body before, which refused 390,224 bonded elements on
+        // lavapipe (128 MiB per binding) though they have no pair.
+        let cap = (2 * n_pairs).max(64);
         let (pairs, hist) = layout::pair_list(&st.pairs, cap).map_err(DemError::Unsupported)?;
         for (name, len, per) in [
             ("bodies", b.len() * layout::BODY_BYTES, layout::BODY_BYTES),
@@ -867,6 +860,17 @@ impl GpuBackend {
             ("springs", springs.len(), 3 * layout::SPRING_BYTES),
             ("face outputs", face_out.len(), layout::FACE_OUT_BYTES),
             ("posed cores", 32 * cores.posed_vec4s, 32),
+            // Per body on average (each element has its own core).
+            (
+                "core geometries",
+                cores.geo.len(),
+                cores.geo.len() / b.len().max(1),
+            ),
+            (
+                "core topologies",
+                cores.topo.len(),
+                cores.topo.len() / b.len().max(1),
+            ),
         ] {
             self.check_binding(name, len, per)?;
         }
@@ -1511,10 +1515,9 @@ fn step_groups(res: &Resources, name: &str) -> u32 {
         "bond_faces" => groups(res.n_faces),
         "contact_pairs" => groups(res.n_pairs),
         "wall_contacts" => groups(res.n_wpairs),
-        "wall_partial" => groups(W_CHUNKS * res.n_walls),
-        "wall_tri_sums" => groups(res.n_tris),
+        // The bodies, the (chunk, wall) load sums, the triangles and the step's close.
+        "gather_sums" => groups(res.n_bodies + W_CHUNKS * res.n_walls + res.n_tris + 1),
         "wall_reduce" => groups(res.n_walls),
-        "finish_step" => 1,
         _ => groups(res.n_bodies),
     }
 }

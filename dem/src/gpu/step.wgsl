@@ -416,11 +416,9 @@ fn bond_faces(@builtin(global_invocation_id) gid: vec3<u32>,
 
 // Per body: its contact forces in pair order, its wall forces in wall-pair order, then
 // its bond forces added in face order
-// (the CPU's sequential sums, no float atomics), the second half kick and ω.
-@compute @workgroup_size(64)
-fn gather_kick(@builtin(global_invocation_id) gid: vec3<u32>,
-        @builtin(num_workgroups) nwg: vec3<u32>) {
-    let i = flat(gid, nwg);
+// (the CPU's sequential sums, no float atomics), the second half kick and ω. Part of the
+// `gather_sums` dispatch (`wall.wgsl`).
+fn gather_kick(i: u32) {
     if (i >= params.n_bodies || latched()) {
         return;
     }
@@ -460,8 +458,8 @@ fn gather_kick(@builtin(global_invocation_id) gid: vec3<u32>,
     bodies[i] = b;
 }
 
-// Closes the step (one invocation): counts it, or halts after a latched one.
-@compute @workgroup_size(1)
+// Closes the step (one invocation, the last of the `gather_sums` dispatch: no kernel
+// after the force evaluation latches): counts it, or halts after a latched one.
 fn finish_step() {
     if (halted()) {
         return;

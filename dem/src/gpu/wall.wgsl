@@ -448,11 +448,32 @@ fn first_tri(wl: Wall) -> u32 {
     return (wl.acc_at - 12u * params.n_walls) / 5u;
 }
 
-// Per (chunk, wall): the force on the wall and the moment on it over the chunk's pairs.
+// The step's dispatch after the forces, one index space: per body its gather and second
+// kick (`gather_kick`), per (chunk, wall) the load's chunk sums (`wall_partial`), per
+// triangle its sums (`wall_tri_sums`), and one invocation that closes the step
+// (`finish_step`). None of them latches, and none reads what another writes (the bodies;
+// the chunk sums; the triangle sums; the control words), so one dispatch does all four
+// (four dispatches before: launches are what a small chamber's step costs).
 @compute @workgroup_size(64)
-fn wall_partial(@builtin(global_invocation_id) gid: vec3<u32>,
+fn gather_sums(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
     let g = flat(gid, nwg);
+    let n = params.n_bodies;
+    let parts = W_CHUNKS * params.n_walls;
+    let tris = n_tris();
+    if (g < n) {
+        gather_kick(g);
+    } else if (g < n + parts) {
+        wall_partial(g - n);
+    } else if (g < n + parts + tris) {
+        wall_tri_sums(g - n - parts);
+    } else if (g == n + parts + tris) {
+        finish_step();
+    }
+}
+
+// Per (chunk, wall): the force on the wall and the moment on it over the chunk's pairs.
+fn wall_partial(g: u32) {
     if (g >= W_CHUNKS * params.n_walls || latched()) {
         return;
     }
@@ -483,10 +504,7 @@ fn wall_partial(@builtin(global_invocation_id) gid: vec3<u32>,
 // Per triangle (global index): its force, normal-force and wear-work sums, over the wall
 // pairs that can put a contact on it (`tri_refs`, in list order) and their contacts in
 // order: exactly the CPU's sums (the same terms added in the same order).
-@compute @workgroup_size(64)
-fn wall_tri_sums(@builtin(global_invocation_id) gid: vec3<u32>,
-        @builtin(num_workgroups) nwg: vec3<u32>) {
-    let g = flat(gid, nwg);
+fn wall_tri_sums(g: u32) {
     if (g >= n_tris() || latched()) {
         return;
     }
