@@ -1,6 +1,6 @@
-//! `krossa run` says what it steps on (the CPU's threads; the GPU's adapter, with a
-//! warning where that adapter is the CPU itself, as lavapipe is), and the two backends
-//! write the same wall loads.
+//! `krossa run` and `krossa brazilian` say what they step on (the CPU's threads; the GPU's
+//! adapter, with a warning where that adapter is the CPU itself, as lavapipe is), and the
+//! two backends write the same wall loads.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -104,4 +104,35 @@ fn a_run_names_its_backend_and_both_write_the_same_loads() {
         let _ = std::fs::remove_dir_all(&gpu);
     }
     let _ = std::fs::remove_dir_all(&cpu);
+}
+
+/// The Brazilian test names its backend too (the CPU here: the same announcement as
+/// `krossa run`'s, which the test above checks on the GPU): the 72-element weak disc.
+#[test]
+fn the_brazilian_test_names_its_backend() {
+    let dir = scratch("brazilian");
+    let mut cfg = krossa_validation::BrazilianConfig {
+        rings: 2,
+        layers: 1,
+        platen_speed_m_s: 1.0,
+        max_approach_m: 5e-3,
+        threads: 1,
+        ..Default::default()
+    };
+    cfg.bond.normal_strength_pa = 1.0e6;
+    cfg.bond.cohesion_pa = 5.0e6;
+    let config = dir.join("disc.toml");
+    std::fs::write(&config, toml::to_string(&cfg).unwrap()).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_krossa"))
+        .arg("brazilian")
+        .arg("--config")
+        .arg(&config)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "krossa brazilian failed: {stderr}");
+    assert!(stderr.contains("backend: cpu, 1 thread\n"), "{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -937,10 +937,22 @@ fn platen_approach_m(world: &World, cfg: &BrazilianConfig) -> f64 {
     (moved - 2.0 * cfg.platen_gap_m).max(0.0)
 }
 
-/// Runs one Brazilian test. `on_sample(world, sample_index)` is called at every curve
-/// sample (e.g. to write VTK frames or report progress).
+/// Runs one Brazilian test on a backend of `cfg.backend`'s kind made for it.
+/// `on_sample(world, sample_index)` is called at every curve sample (e.g. to write VTK
+/// frames or report progress).
 pub fn run_brazilian(
     cfg: &BrazilianConfig,
+    on_sample: impl FnMut(&World, usize),
+) -> Result<BrazilianResult> {
+    let mut backend = cfg.backend.create(cfg.threads)?;
+    run_brazilian_on(cfg, &mut *backend, on_sample)
+}
+
+/// [`run_brazilian`] on `backend` (made by the caller, e.g. to say what it runs on;
+/// `cfg.backend` decides which worlds are refused before the run).
+pub fn run_brazilian_on(
+    cfg: &BrazilianConfig,
+    cpu: &mut dyn krossa_dem::Backend,
     mut on_sample: impl FnMut(&World, usize),
 ) -> Result<BrazilianResult> {
     let stable = brazilian_stable_time_step_s(cfg)?;
@@ -950,7 +962,6 @@ pub fn run_brazilian(
     let masses = world.bodies().mass_kg.clone();
     let radius = 0.5 * cfg.diameter_m;
     cfg.backend.check(&world)?;
-    let mut cpu = cfg.backend.create(cfg.threads)?;
     let census_at_peak = census(&world, radius, 0.0, 0.0);
     let mut pass = Pass {
         world,

@@ -18,7 +18,7 @@ mod study;
 pub use brazilian::{
     BrazilianConfig, BrazilianResult, DEFAULT_PLATEN_RAMP_S, DEFAULT_PLATEN_SPEED_M_S,
     ElementOutline, FailureCensus, MAX_DISC_ELEMENTS, MAX_THREADS, ModeCounts, RegionCensus,
-    brazilian_stable_time_step_s, run_brazilian,
+    brazilian_stable_time_step_s, run_brazilian, run_brazilian_on,
 };
 pub use disc::disc_mesh;
 pub use error::{Result, ValidationError};

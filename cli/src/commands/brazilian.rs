@@ -9,7 +9,7 @@ use crate::progress::Progress;
 use anyhow::{Context, Result, bail};
 use krossa_validation::{
     BrazilianConfig, BrazilianResult, CalibrationScaling, ConvergenceRow, FailureCensus,
-    Refinement, brazilian_stable_time_step_s, calibrate_normal_strength, run_brazilian,
+    Refinement, brazilian_stable_time_step_s, calibrate_normal_strength, run_brazilian_on,
     run_convergence,
 };
 use plotters::style::RGBColor;
@@ -393,8 +393,10 @@ pub fn run(args: &BrazilianArgs) -> Result<()> {
         + cfg.platen_gap_m / cfg.platen_speed_m_s
         + 0.5 * cfg.platen_ramp_s;
     let elements = 18 * cfg.rings * cfg.rings * cfg.layers;
+    let mut backend = cfg.backend.create(cfg.threads)?;
+    crate::progress::announce_backend(&*backend);
     let mut progress = Progress::new("brazilian", (t_max / dt) as u64, elements as u64);
-    let r = run_brazilian(&cfg, |world, k| {
+    let r = run_brazilian_on(&cfg, &mut *backend, |world, k| {
         progress.update(
             world.state().step,
             &format!("t = {:.3} ms", world.time_s() * 1e3),
