@@ -61,6 +61,9 @@ pub enum CrusherCommand {
         /// Worker threads (0 = all cores).
         #[arg(long, default_value_t = 0)]
         threads: usize,
+        /// The backend that steps both demos, `cpu` (default) or `gpu`.
+        #[arg(long)]
+        backend: Option<BackendKind>,
     },
 }
 
@@ -661,11 +664,15 @@ pub fn run(args: &CrusherArgs) -> Result<()> {
             Ok(())
         }
         CrusherCommand::Compare(a) => super::crusher_compare::run(a),
-        CrusherCommand::Demo { out, threads } => {
+        CrusherCommand::Demo {
+            out,
+            threads,
+            backend,
+        } => {
             for (name, text) in [("half-feed", DEMO_HALF), ("full-feed", DEMO_FULL)] {
                 let path = PathBuf::from(format!("demo-{name}.toml"));
                 let dir = out.join(name);
-                let s = run_scenario(text, &path, &dir, Some(*threads), None, false, None)?;
+                let s = run_scenario(text, &path, &dir, Some(*threads), None, false, *backend)?;
                 print_summary(name, &s);
             }
             let md = super::crusher_compare::compare_dirs(
