@@ -88,7 +88,7 @@ bench() {
 }
 echo "== bench --backend gpu" >&2
 bench gpu-small --backend gpu --bonded 10 --steps 20
-bench gpu-large --backend gpu --rocks 0 --bonded "$large" --steps 20
+bench gpu-large --backend gpu --cubes 1 --hulls 1 --rocks 0 --bonded "$large" --steps 20
 echo "== bench --backend cpu (bonded beds only, all cores)" >&2
 bench cpu-small --backend cpu --threads 0 --cubes 1 --hulls 1 --bonded 10 --steps 20
 bench cpu-large --backend cpu --threads 0 --cubes 1 --hulls 1 --rocks 0 --bonded "$large" --steps 2

@@ -151,13 +151,22 @@ impl Progress {
     }
 }
 
-/// Says on stderr what a run is stepped on ([`krossa_dem::Backend::describe`]) and what
-/// the user should know about it ([`krossa_dem::Backend::warning`]).
-pub fn announce_backend(backend: &dyn krossa_dem::Backend) {
+/// A backend of `kind` (`threads`: the CPU pool, 0 = all cores), having said on stderr
+/// what the run is stepped on ([`krossa_dem::Backend::describe`]) and what the user should
+/// know about it ([`krossa_dem::Backend::warning`]).
+///
+/// # Errors
+/// Those of [`krossa_dem::BackendKind::create`].
+pub fn announced_backend(
+    kind: krossa_dem::BackendKind,
+    threads: usize,
+) -> anyhow::Result<Box<dyn krossa_dem::Backend>> {
+    let backend = kind.create(threads)?;
     eprintln!("backend: {}", backend.describe());
     if let Some(w) = backend.warning() {
         eprintln!("warning: {w}");
     }
+    Ok(backend)
 }
 
 #[cfg(test)]

@@ -952,7 +952,7 @@ pub fn run_brazilian(
 /// `cfg.backend` decides which worlds are refused before the run).
 pub fn run_brazilian_on(
     cfg: &BrazilianConfig,
-    cpu: &mut dyn krossa_dem::Backend,
+    backend: &mut dyn krossa_dem::Backend,
     mut on_sample: impl FnMut(&World, usize),
 ) -> Result<BrazilianResult> {
     let stable = brazilian_stable_time_step_s(cfg)?;
@@ -991,7 +991,7 @@ pub fn run_brazilian_on(
     let mut discarded_steps = 0u64;
     let mut split = false;
     loop {
-        cpu.advance(&mut pass.world, cfg.sample_every_steps as u64)?;
+        backend.advance(&mut pass.world, cfg.sample_every_steps as u64)?;
         pass.steps += cfg.sample_every_steps as u64;
         let loads = pass.world.take_wall_samples().unwrap_or_default();
         let force = match loads.as_slice() {

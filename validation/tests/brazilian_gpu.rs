@@ -7,11 +7,6 @@ mod common;
 use krossa_dem::{BackendKind, GpuBackend};
 use krossa_validation::run_brazilian;
 
-/// Whether a GPU adapter exists (panics where one must and does not).
-fn have_gpu() -> bool {
-    GpuBackend::for_test().is_some()
-}
-
 /// The tiny weak disc (72 elements, σ̄ = 1 MPa, C = 5 MPa; and with 3 rings, 162) through
 /// both passes of the two-speed run, its failure, the closed cracks' release and the
 /// split, on the device and on the CPU: the same steps, restart, bonds broken, fragments
@@ -21,7 +16,7 @@ fn have_gpu() -> bool {
 /// advance's breaks, and the failure rule, which needs a broken face, missed the failure.
 #[test]
 fn the_tiny_disc_breaks_the_same_on_the_gpu() {
-    if !have_gpu() {
+    if GpuBackend::for_test().is_none() {
         return;
     }
     // The 72-element disc, and the 162-element one (rings 3: 4074.0 N, 31 faces broken).

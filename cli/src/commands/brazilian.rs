@@ -393,8 +393,7 @@ pub fn run(args: &BrazilianArgs) -> Result<()> {
         + cfg.platen_gap_m / cfg.platen_speed_m_s
         + 0.5 * cfg.platen_ramp_s;
     let elements = 18 * cfg.rings * cfg.rings * cfg.layers;
-    let mut backend = cfg.backend.create(cfg.threads)?;
-    crate::progress::announce_backend(&*backend);
+    let mut backend = crate::progress::announced_backend(cfg.backend, cfg.threads)?;
     let mut progress = Progress::new("brazilian", (t_max / dt) as u64, elements as u64);
     let r = run_brazilian_on(&cfg, &mut *backend, |world, k| {
         progress.update(

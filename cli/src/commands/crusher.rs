@@ -341,8 +341,7 @@ pub fn run_scenario(
     backend
         .check(&world)
         .with_context(|| format!("{}: backend {}", scenario_path.display(), backend.name()))?;
-    let mut cpu = backend.create(threads.unwrap_or(scenario.threads))?;
-    crate::progress::announce_backend(&*cpu);
+    let mut cpu = crate::progress::announced_backend(backend, threads.unwrap_or(scenario.threads))?;
     interrupt::install()?;
     let dir = RunDir::open(out, &world, &schedule, resume_time, ascii_vtu, "crusher")?;
     let mantle_header = format!("{}\n", krossa_loads::LOAD_COLUMNS.join(","));

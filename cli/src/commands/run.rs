@@ -355,8 +355,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let kind = args.backend.unwrap_or(scenario.backend);
     kind.check(&world)
         .with_context(|| format!("{}: backend {}", args.scenario.display(), kind.name()))?;
-    let mut cpu = kind.create(threads)?;
-    crate::progress::announce_backend(&*cpu);
+    let mut cpu = crate::progress::announced_backend(kind, threads)?;
     let out = &args.out;
     interrupt::install()?;
 

@@ -415,8 +415,6 @@ struct Resources {
     n_wpairs: usize,
     /// The steps one wall table holds.
     table_steps: u64,
-    /// Workgroups per row of a dispatch (`dispatch`).
-    row: u32,
 }
 
 impl Resources {
@@ -622,14 +620,13 @@ impl GpuBackend {
         self.witnessed
     }
 
-    /// Dispatches in rows of `groups` workgroups from the next upload on (normally
-    /// 65,535, the most every adapter allows per dimension, so that only a list of more
-    /// than 4,194,240 items is cut into rows). For tests: a small row sends every kernel
-    /// through the row path on a small world.
+    /// Dispatches in rows of `groups` workgroups (normally 65,535, the most every adapter
+    /// allows per dimension, so that only a list of more than 4,194,240 items is cut into
+    /// rows). For tests: a small row sends every kernel through the row path on a small
+    /// world.
     #[doc(hidden)]
     pub fn set_dispatch_row(&mut self, groups: u32) {
         self.row = groups.clamp(1, MAX_GROUPS_X);
-        self.synced = None;
     }
 
     /// Per-kernel device times (s per dispatch) on `world`'s current state: each kernel
@@ -689,7 +686,7 @@ impl GpuBackend {
                 pass.set_bind_group(0, &res.bind_group, &[]);
                 pass.set_pipeline(&self.pipelines[kernel(name)]);
                 for _ in 0..dispatches.max(1) {
-                    dispatch(&mut pass, n, res.row);
+                    dispatch(&mut pass, n, self.row);
                 }
             }
             self.queue.submit([encoder.finish()]);
@@ -939,7 +936,6 @@ impl GpuBackend {
             tri_cap,
             n_wpairs,
             table_steps,
-            row: self.row,
         };
         // The gather lists of the uploaded pair list.
         self.queue
@@ -954,9 +950,9 @@ impl GpuBackend {
                 ("adj_sort", groups(n)),
             ] {
                 pass.set_pipeline(&pipes[kernel(name)]);
-                dispatch(pass, g, res.row);
+                dispatch(pass, g, self.row);
             }
-            record_trefs(pass, pipes, &res);
+            record_trefs(pass, pipes, &res, self.row);
         });
         self.res = Some(res);
         self.synced = Some(world.revision());
@@ -1182,7 +1178,7 @@ impl GpuBackend {
                         ("wall_scan", 1),
                     ] {
                         pass.set_pipeline(&pipes[kernel(name)]);
-                        dispatch(pass, g, res.row);
+                        dispatch(pass, g, self.row);
                     }
                 });
                 let c = self.control_words(&res)?;
@@ -1221,9 +1217,9 @@ impl GpuBackend {
                     ("rebuild_finish", groups(n)),
                 ] {
                     pass.set_pipeline(&pipes[kernel(name)]);
-                    dispatch(pass, g, res.row);
+                    dispatch(pass, g, self.row);
                 }
-                record_trefs(pass, pipes, &res);
+                record_trefs(pass, pipes, &res, self.row);
                 // The rest of the step (its drift and pose are done).
                 for name in step_kernels(&res, 1) {
                     let g = if name == "contact_pairs" {
@@ -1232,7 +1228,7 @@ impl GpuBackend {
                         step_groups(&res, name)
                     };
                     pass.set_pipeline(&pipes[kernel(name)]);
-                    dispatch(pass, g, res.row);
+                    dispatch(pass, g, self.row);
                 }
             });
             res.n_pairs = self.control_words(&res)?[8] as usize;
@@ -1301,7 +1297,7 @@ impl GpuBackend {
                 for _ in 0..batch {
                     for name in step_kernels(res, 0) {
                         pass.set_pipeline(&pipes[kernel(name)]);
-                        dispatch(pass, step_groups(res, name), res.row);
+                        dispatch(pass, step_groups(res, name), self.row);
                     }
                 }
             });
@@ -1484,6 +1480,7 @@ fn record_trefs(
     pass: &mut wgpu::ComputePass<'_>,
     pipes: &[wgpu::ComputePipeline],
     res: &Resources,
+    row: u32,
 ) {
     if res.n_walls == 0 {
         return;
@@ -1496,7 +1493,7 @@ fn record_trefs(
             _ => groups(res.n_tris),
         };
         pass.set_pipeline(&pipes[kernel(name)]);
-        dispatch(pass, g, res.row);
+        dispatch(pass, g, row);
     }
 }
 

@@ -417,11 +417,8 @@ fn bond_faces(@builtin(global_invocation_id) gid: vec3<u32>,
 // Per body: its contact forces in pair order, its wall forces in wall-pair order, then
 // its bond forces added in face order
 // (the CPU's sequential sums, no float atomics), the second half kick and ω. Part of the
-// `gather_sums` dispatch (`wall.wgsl`).
+// `gather_sums` dispatch (`wall.wgsl`), which checks i < n_bodies and the latch.
 fn gather_kick(i: u32) {
-    if (i >= params.n_bodies || latched()) {
-        return;
-    }
     let n = params.n_bodies;
     let body_contacts = contact_sum(i);
     let contact = wall_sum(i, body_contacts[0], body_contacts[1]);

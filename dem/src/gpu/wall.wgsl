@@ -453,7 +453,8 @@ fn first_tri(wl: Wall) -> u32 {
 // triangle its sums (`wall_tri_sums`), and one invocation that closes the step
 // (`finish_step`). None of them latches, and none reads what another writes (the bodies;
 // the chunk sums; the triangle sums; the control words), so one dispatch does all four
-// (four dispatches before: launches are what a small chamber's step costs).
+// (four dispatches before: launches are what a small chamber's step costs). The first
+// three do nothing in a latched step; the index ranges are checked here only.
 @compute @workgroup_size(64)
 fn gather_sums(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
@@ -461,22 +462,22 @@ fn gather_sums(@builtin(global_invocation_id) gid: vec3<u32>,
     let n = params.n_bodies;
     let parts = W_CHUNKS * params.n_walls;
     let tris = n_tris();
-    if (g < n) {
+    if (g == n + parts + tris) {
+        finish_step();
+    } else if (g > n + parts + tris || latched()) {
+        return;
+    } else if (g < n) {
         gather_kick(g);
     } else if (g < n + parts) {
         wall_partial(g - n);
-    } else if (g < n + parts + tris) {
+    } else {
         wall_tri_sums(g - n - parts);
-    } else if (g == n + parts + tris) {
-        finish_step();
     }
 }
 
-// Per (chunk, wall): the force on the wall and the moment on it over the chunk's pairs.
+// Per (chunk, wall) g < W_CHUNKS n_walls: the force on the wall and the moment on it over
+// the chunk's pairs.
 fn wall_partial(g: u32) {
-    if (g >= W_CHUNKS * params.n_walls || latched()) {
-        return;
-    }
     let c = g / params.n_walls;
     let w = g % params.n_walls;
     let n = atomicLoad(&control[C_NWPAIRS]);
@@ -503,11 +504,8 @@ fn wall_partial(g: u32) {
 
 // Per triangle (global index): its force, normal-force and wear-work sums, over the wall
 // pairs that can put a contact on it (`tri_refs`, in list order) and their contacts in
-// order: exactly the CPU's sums (the same terms added in the same order).
+// order: exactly the CPU's sums (the same terms added in the same order). g < n_tris().
 fn wall_tri_sums(g: u32) {
-    if (g >= n_tris() || latched()) {
-        return;
-    }
     let lo = sload(s_tref_n() + g);
     let hi = sload(s_tref_n() + g + 1u);
     if (lo == hi) {
